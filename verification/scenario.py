@@ -1,0 +1,399 @@
+"""Scenarios: one frozen, serialisable description of a closed-loop run.
+
+A scenario fixes the task, the controller and its parameters, the failed joints and their
+targets, the truth-model uncertainty, the joint-torque disturbance, the duration and the steps.
+It is read from TOML (angles in degrees at this edge, SI radians inside) and maps onto the
+plant's and the controller's configuration objects.
+
+TOML layout (every table and field optional except ``task`` and ``controller``)::
+
+    name        = "task1-aftsmc"
+    task        = 1                      # 1 regulate passive joints, 2 track one + hold base attitude
+    controller  = "AFTSMC"               # "TSMC", "AFTSMC" or "baseline"
+    model_file  = ""                     # MJCF; "" = bundled ssrms7.xml (plant truth and controller nominal)
+    duration_s  = 30.0
+    comm_step_s = 0.001                  # controller sample time = communication step
+    plant_step_s = 0.001                 # RK4 step inside the plant; divides comm_step_s
+    seed        = 0
+    q0_deg      = [0, 30, 30, -60, 30, 30, 0]
+    failed_joints = [4, 6]               # 1-based joint numbers
+    failure_time_s = 0.0                 # when they fail
+    target_deg  = [-40.0, 50.0]          # absolute target angle of each failed joint (deg)
+    # or: target_offset_deg = [20, 20]   # target relative to q0 of each failed joint
+    passive_damping = 0.0                # N.m.s/rad left in a failed joint
+
+    [uncertainty]                        # truth = nominal * (1 + pct/100)
+    link_mass_pct    = 20.0              # one value for every body, or a list over bodies incl. base
+    link_inertia_pct = 20.0
+
+    [disturbance]                        # on active joints: bias + amp sin(2 pi f t + phase)
+    amplitude_Nm = 5.0                   # scalar or list over joints
+    frequency_Hz = 0.2
+    phase_rad    = 0.0
+    bias_Nm      = 0.0
+
+    [params]                             # controller parameters, passed to ControllerConfig
+    eta = 1.5
+    K_n = 0.2
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import FreeswingInputError
+
+__all__ = [
+    "Scenario",
+    "load_scenario",
+    "scenario_from_dict",
+    "bundled_scenario",
+    "BUNDLED_SCENARIO_DIR",
+    "CONTROLLERS",
+    "TASK_NAMES",
+]
+
+BUNDLED_SCENARIO_DIR = Path(__file__).parent / "scenarios"
+CONTROLLERS = ("TSMC", "AFTSMC", "baseline")
+#: task number -> the name used in requirement files
+TASK_NAMES = {1: "regulate-two-passive", 2: "track-passive-hold-base"}
+N_DEFAULT = 7
+DEFAULT_Q0_DEG = (0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0)
+
+_TOP_FIELDS = {
+    "name", "task", "controller", "model_file", "duration_s", "comm_step_s", "plant_step_s",
+    "seed", "q0_deg", "qd0_deg_s", "failed_joints", "failure_time_s", "target_deg",
+    "target_offset_deg", "passive_damping", "uncertainty", "disturbance", "params", "description",
+}
+_UNC_FIELDS = {"link_mass_pct", "link_inertia_pct"}
+_DIST_FIELDS = {"amplitude_Nm", "frequency_Hz", "phase_rad", "bias_Nm"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop run, SI units.
+
+    Attributes
+    ----------
+    task : int
+        1 (passive-joint regulation) or 2 (passive-joint tracking, base attitude held at zero).
+    controller : str
+        ``"TSMC"``, ``"AFTSMC"`` or ``"baseline"``.
+    failed_joints : tuple of int
+        1-based numbers of the free-swinging joints.
+    target : tuple of float
+        Target angle of each failed joint, rad (same order as ``failed_joints``).
+    q0, qd0 : tuple of float
+        Initial joint angles (rad) and rates (rad/s), length n.
+    link_mass_pct, link_inertia_pct : float or tuple of float
+        Truth-model scaling, percent; one value for all bodies or one per body incl. the base.
+    dist_amplitude, dist_frequency, dist_phase, dist_bias : float or tuple of float
+        Joint-torque disturbance on active joints: N.m, Hz, rad, N.m.
+    params : tuple of (str, value)
+        Controller parameters (sorted items; see ``controller_fmu.ControllerConfig``).
+    """
+
+    task: int = 1
+    controller: str = "AFTSMC"
+    name: str = "scenario"
+    model_file: str = ""
+    duration: float = 30.0
+    comm_step: float = 1e-3
+    plant_step: float = 1e-3
+    seed: int = 0
+    q0: tuple = tuple(math.radians(v) for v in DEFAULT_Q0_DEG)
+    qd0: tuple = (0.0,) * N_DEFAULT
+    failed_joints: tuple = (4, 6)
+    failure_time: float = 0.0
+    target: tuple = ()
+    passive_damping: float = 0.0
+    link_mass_pct: Any = 0.0
+    link_inertia_pct: Any = 0.0
+    dist_amplitude: Any = 0.0
+    dist_frequency: Any = 0.0
+    dist_phase: Any = 0.0
+    dist_bias: Any = 0.0
+    params: tuple = field(default_factory=tuple)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def n(self) -> int:
+        """Number of arm joints."""
+        return len(self.q0)
+
+    @property
+    def passive_index(self) -> np.ndarray:
+        """0-based indices of the failed joints, shape (n_p,)."""
+        return np.asarray(self.failed_joints, dtype=int) - 1
+
+    @property
+    def task_name(self) -> str:
+        return TASK_NAMES[self.task]
+
+    @property
+    def n_steps(self) -> int:
+        """Number of communication steps (integer, never from accumulated float time)."""
+        return int(round(self.duration / self.comm_step))
+
+    def param_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params}
+
+    def replace(self, **changes) -> "Scenario":
+        """A copy with some fields changed (``params`` may be given as a dict and is merged)."""
+        if "params" in changes and isinstance(changes["params"], dict):
+            merged = self.param_dict()
+            merged.update(changes["params"])
+            changes["params"] = _freeze_params(merged)
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """JSON/TOML-friendly dict in the file's own units (degrees for angles)."""
+        d = {
+            "name": self.name, "task": self.task, "controller": self.controller,
+            "model_file": self.model_file, "duration_s": self.duration,
+            "comm_step_s": self.comm_step, "plant_step_s": self.plant_step, "seed": self.seed,
+            "q0_deg": [math.degrees(v) for v in self.q0],
+            "qd0_deg_s": [math.degrees(v) for v in self.qd0],
+            "failed_joints": list(self.failed_joints), "failure_time_s": self.failure_time,
+            "target_deg": [math.degrees(v) for v in self.target],
+            "passive_damping": self.passive_damping,
+            "uncertainty": {"link_mass_pct": _plain(self.link_mass_pct),
+                            "link_inertia_pct": _plain(self.link_inertia_pct)},
+            "disturbance": {"amplitude_Nm": _plain(self.dist_amplitude),
+                            "frequency_Hz": _plain(self.dist_frequency),
+                            "phase_rad": _plain(self.dist_phase),
+                            "bias_Nm": _plain(self.dist_bias)},
+            "params": self.param_dict(),
+        }
+        return d
+
+    # ------------------------------------------------------------ config maps
+    def _per_joint(self, value, what: str) -> tuple:
+        v = np.broadcast_to(np.asarray(value, dtype=float), (self.n,)) if np.ndim(value) == 0 \
+            else np.asarray(value, dtype=float)
+        if v.shape != (self.n,):
+            raise FreeswingInputError(
+                f"scenario {self.name!r}: field {what!r} has {v.size} values; allowed: one value or {self.n} (one per joint)")
+        return tuple(float(x) for x in v)
+
+    def _per_body(self, pct, n_bodies: int, what: str) -> tuple:
+        v = np.asarray(pct, dtype=float)
+        if v.ndim == 0:
+            v = np.full(n_bodies, float(v))
+        if v.shape != (n_bodies,):
+            raise FreeswingInputError(
+                f"scenario {self.name!r}: field {what!r} has {v.size} values; allowed: one value or {n_bodies} (one per body incl. base)")
+        scale = 1.0 + v / 100.0
+        if np.any(scale <= 0):
+            raise FreeswingInputError(
+                f"scenario {self.name!r}: field {what!r} gives a non-positive scale; allowed: pct > -100")
+        return tuple(float(x) for x in scale)
+
+    def free_swinging(self) -> tuple:
+        fs = [False] * self.n
+        for j in self.failed_joints:
+            fs[j - 1] = True
+        return tuple(fs)
+
+    def target_vector(self) -> tuple:
+        """Target angle per joint (rad), length n; q0 at non-failed joints."""
+        tgt = list(self.q0)
+        for j, v in zip(self.failed_joints, self.target):
+            tgt[j - 1] = float(v)
+        return tuple(tgt)
+
+    def plant_kwargs(self, n_bodies: int) -> dict:
+        """Keyword arguments of ``plant.PlantConfig`` (n_bodies counts the base, not the world)."""
+        return dict(
+            model_file=self.model_file or None,
+            free_swinging=self.free_swinging(),
+            failure_time=tuple(self.failure_time if f else 0.0 for f in self.free_swinging()),
+            passive_damping=self._per_joint(self.passive_damping, "passive_damping"),
+            link_mass_scale=self._per_body(self.link_mass_pct, n_bodies, "uncertainty.link_mass_pct"),
+            link_inertia_scale=self._per_body(self.link_inertia_pct, n_bodies, "uncertainty.link_inertia_pct"),
+            dist_amplitude=self._per_joint(self.dist_amplitude, "disturbance.amplitude_Nm"),
+            dist_frequency=self._per_joint(self.dist_frequency, "disturbance.frequency_Hz"),
+            dist_phase=self._per_joint(self.dist_phase, "disturbance.phase_rad"),
+            dist_bias=self._per_joint(self.dist_bias, "disturbance.bias_Nm"),
+            q0=tuple(self.q0), qd0=tuple(self.qd0), step_size=self.plant_step,
+        )
+
+    def controller_kwargs(self) -> dict:
+        """Keyword arguments of ``controller_fmu.ControllerConfig``."""
+        kw = dict(mode=self.controller, task=self.task, model_file=self.model_file or None,
+                  free_swinging=self.free_swinging(), target=self.target_vector(),
+                  control_step=self.comm_step)
+        kw.update(self.param_dict())
+        return kw
+
+
+# ---------------------------------------------------------------------- loading
+def _plain(v):
+    return list(v) if isinstance(v, (tuple, list, np.ndarray)) else v
+
+
+def _freeze_params(d: dict) -> tuple:
+    return tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in d.items()))
+
+
+def _num(d: dict, key: str, where: str, default, *, positive=False, allow_list=False, integer=False):
+    if key not in d:
+        return default
+    v = d[key]
+    ok_scalar = isinstance(v, (int, float)) and not isinstance(v, bool)
+    if allow_list and isinstance(v, list):
+        if not v or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            raise FreeswingInputError(f"{where}: field {key!r} must be a number or a list of numbers")
+        if not all(math.isfinite(x) for x in v):
+            raise FreeswingInputError(f"{where}: field {key!r} has a non-finite value; allowed: finite numbers")
+        return tuple(float(x) for x in v)
+    if not ok_scalar:
+        raise FreeswingInputError(f"{where}: field {key!r} must be a number, got {v!r}")
+    if not math.isfinite(v):
+        raise FreeswingInputError(f"{where}: field {key!r} must be finite, got {v!r}")
+    if positive and v <= 0:
+        raise FreeswingInputError(f"{where}: field {key!r} must be > 0, got {v!r}")
+    if integer:
+        if int(v) != v:
+            raise FreeswingInputError(f"{where}: field {key!r} must be an integer, got {v!r}")
+        return int(v)
+    return float(v)
+
+
+def scenario_from_dict(d: dict, where: str = "scenario") -> Scenario:
+    """Build and validate a scenario from a TOML-style dict (degrees at this edge).
+
+    Raises
+    ------
+    FreeswingInputError
+        One line naming ``where`` (the file), the field and what is allowed.
+    """
+    if not isinstance(d, dict):
+        raise FreeswingInputError(f"{where}: a scenario must be a table")
+    unknown = sorted(set(d) - _TOP_FIELDS)
+    if unknown:
+        raise FreeswingInputError(f"{where}: unknown field {unknown[0]!r}; allowed: {', '.join(sorted(_TOP_FIELDS))}")
+    for sub, allowed in (("uncertainty", _UNC_FIELDS), ("disturbance", _DIST_FIELDS)):
+        if sub in d:
+            if not isinstance(d[sub], dict):
+                raise FreeswingInputError(f"{where}: field {sub!r} must be a table")
+            bad = sorted(set(d[sub]) - allowed)
+            if bad:
+                raise FreeswingInputError(f"{where}: unknown field '{sub}.{bad[0]}'; allowed: {', '.join(sorted(allowed))}")
+    if "params" in d and not isinstance(d["params"], dict):
+        raise FreeswingInputError(f"{where}: field 'params' must be a table")
+
+    task = d.get("task", 1)
+    if task not in TASK_NAMES or isinstance(task, bool):
+        raise FreeswingInputError(f"{where}: field 'task' is {task!r}; allowed: 1 or 2")
+    controller = d.get("controller", "AFTSMC")
+    if controller not in CONTROLLERS:
+        raise FreeswingInputError(f"{where}: field 'controller' is {controller!r}; allowed: {', '.join(CONTROLLERS)}")
+    name = str(d.get("name", Path(where).stem))
+    model_file = d.get("model_file", "")
+    if not isinstance(model_file, str):
+        raise FreeswingInputError(f"{where}: field 'model_file' must be a string path")
+
+    q0_deg = d.get("q0_deg", list(DEFAULT_Q0_DEG))
+    if not isinstance(q0_deg, list) or not q0_deg or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in q0_deg):
+        raise FreeswingInputError(f"{where}: field 'q0_deg' must be a list of finite numbers (deg), one per joint")
+    n = len(q0_deg)
+    qd0_deg = d.get("qd0_deg_s", [0.0] * n)
+    if not isinstance(qd0_deg, list) or len(qd0_deg) != n:
+        raise FreeswingInputError(f"{where}: field 'qd0_deg_s' must be a list of {n} numbers (deg/s)")
+
+    failed = d.get("failed_joints", [4, 6] if task == 1 else [5])
+    if not isinstance(failed, list) or not failed or not all(isinstance(j, int) and not isinstance(j, bool) for j in failed):
+        raise FreeswingInputError(f"{where}: field 'failed_joints' must be a non-empty list of joint numbers 1..{n}")
+    for j in failed:
+        if not 1 <= j <= n:
+            raise FreeswingInputError(f"{where}: field 'failed_joints' has joint {j}; allowed: 1..{n}")
+    if len(set(failed)) != len(failed):
+        raise FreeswingInputError(f"{where}: field 'failed_joints' lists a joint twice")
+    if task == 2 and len(failed) != 1:
+        raise FreeswingInputError(f"{where}: field 'failed_joints' must name exactly one joint for task 2")
+
+    q0 = tuple(math.radians(x) for x in q0_deg)
+    if "target_deg" in d and "target_offset_deg" in d:
+        raise FreeswingInputError(f"{where}: give 'target_deg' or 'target_offset_deg', not both")
+    if "target_deg" in d:
+        tv = d["target_deg"]
+        base = [0.0] * len(failed)
+        key = "target_deg"
+    else:
+        tv = d.get("target_offset_deg", [20.0] * len(failed))
+        base = [q0_deg[j - 1] for j in failed]
+        key = "target_offset_deg"
+    if not isinstance(tv, list) or len(tv) != len(failed) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in tv):
+        raise FreeswingInputError(f"{where}: field {key!r} must be a list of {len(failed)} finite numbers (deg), one per failed joint")
+    target = tuple(math.radians(b + x) for b, x in zip(base, tv))
+
+    unc = d.get("uncertainty", {})
+    dist = d.get("disturbance", {})
+    mass_pct = _num(unc, "link_mass_pct", f"{where}: [uncertainty]", 0.0, allow_list=True)
+    inertia_pct = _num(unc, "link_inertia_pct", f"{where}: [uncertainty]", 0.0, allow_list=True)
+    for key, v in (("link_mass_pct", mass_pct), ("link_inertia_pct", inertia_pct)):
+        if np.any(np.asarray(v) <= -100.0):
+            raise FreeswingInputError(f"{where}: field 'uncertainty.{key}' is {v}; allowed: > -100 (a positive mass/inertia)")
+
+    sc = Scenario(
+        task=task, controller=controller, name=name, model_file=model_file,
+        duration=_num(d, "duration_s", where, 30.0, positive=True),
+        comm_step=_num(d, "comm_step_s", where, 1e-3, positive=True),
+        plant_step=_num(d, "plant_step_s", where, 1e-3, positive=True),
+        seed=_num(d, "seed", where, 0, integer=True),
+        q0=q0, qd0=tuple(math.radians(float(x)) for x in qd0_deg),
+        failed_joints=tuple(failed),
+        failure_time=_num(d, "failure_time_s", where, 0.0),
+        target=target,
+        passive_damping=_num(d, "passive_damping", where, 0.0, allow_list=True),
+        link_mass_pct=mass_pct, link_inertia_pct=inertia_pct,
+        dist_amplitude=_num(dist, "amplitude_Nm", f"{where}: [disturbance]", 0.0, allow_list=True),
+        dist_frequency=_num(dist, "frequency_Hz", f"{where}: [disturbance]", 0.0, allow_list=True),
+        dist_phase=_num(dist, "phase_rad", f"{where}: [disturbance]", 0.0, allow_list=True),
+        dist_bias=_num(dist, "bias_Nm", f"{where}: [disturbance]", 0.0, allow_list=True),
+        params=_freeze_params(d.get("params", {})),
+    )
+    ratio = sc.comm_step / sc.plant_step
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise FreeswingInputError(
+            f"{where}: field 'plant_step_s' ({sc.plant_step}) does not divide 'comm_step_s' ({sc.comm_step}); allowed: comm_step_s = N * plant_step_s")
+    if sc.failure_time < 0:
+        raise FreeswingInputError(f"{where}: field 'failure_time_s' must be >= 0")
+    return sc
+
+
+def load_scenario(path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises
+    ------
+    FreeswingInputError
+        If the file is missing, is not valid TOML, or a field is malformed.
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise FreeswingInputError(f"{p}: scenario file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FreeswingInputError(f"{p}: cannot read scenario file ({exc})") from None
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FreeswingInputError(f"{p}: not valid TOML ({exc})") from None
+    return scenario_from_dict(d, where=str(p))
+
+
+def bundled_scenario(name: str) -> Scenario:
+    """A scenario shipped with freeswing, by file stem (e.g. ``"study_task1"``)."""
+    return load_scenario(BUNDLED_SCENARIO_DIR / f"{name}.toml")
