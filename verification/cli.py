@@ -1,0 +1,107 @@
+"""The ``freeswing`` command line.
+
+Each subcommand lives in its own module as ``cli_main(args) -> int``; this file only parses
+arguments and maps bad input to exit code 2 with one line on stderr (the only place where
+freeswing's exception classes become exit codes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+from .errors import FreeswingInputError
+
+__all__ = ["main", "build_parser"]
+
+#: subcommand -> (module, function)
+_COMMANDS = {
+    "build": ("verification.fmu_build", "build_cli_main"),
+    "simulate": ("verification.cosim", "cli_main"),
+    "compare": ("verification.compare", "cli_main"),
+    "verify": ("verification.verify", "cli_main"),
+    "falsify": ("verification.falsify", "cli_main"),
+}
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="freeswing",
+        description="Free-floating space manipulator with free-swinging joint failure: "
+                    "FMUs, co-simulation, TSMC/AFTSMC study and requirement verification.")
+    p.add_argument("--version", action="version", version=f"freeswing {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    b = sub.add_parser("build", help="build and validate both FMUs and the SSP")
+    b.add_argument("--out", default="build", help="output directory (default: build)")
+    b.add_argument("--force", action="store_true", help="rebuild even if the content hash is unchanged")
+
+    s = sub.add_parser("simulate", help="one co-simulation of a scenario file")
+    s.add_argument("scenario", help="scenario TOML file")
+    s.add_argument("--out", default="out/simulate", help="output directory (default: out/simulate)")
+    s.add_argument("--fmu-dir", default=None, help="directory with built FMUs (default: build cache)")
+
+    c = sub.add_parser("compare", help="the seed's TSMC vs AFTSMC study, in process")
+    c.add_argument("--out", default="out/compare", help="output directory (default: out/compare)")
+    c.add_argument("--quick", action="store_true", help="headline runs only, no K_n sweep")
+
+    v = sub.add_parser("verify", help="the main job: every requirement, its campaigns, the report")
+    v.add_argument("--quick", action="store_true", help="reduced campaign (about a minute on 2 cores)")
+    v.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: CPU count)")
+    v.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT (extra 'cluster')")
+    v.add_argument("--requirements", default=None, help="requirements directory (default: the project's requirements/)")
+    v.add_argument("--out", default="out/verify", help="report directory (default: out/verify)")
+    v.add_argument("--seed", type=int, default=0, help="campaign seed (default: 0)")
+    v.add_argument("--strict", action="store_true", help="exit 1 when a requirement FAILs")
+
+    f = sub.add_parser("falsify", help="worst-case search for one requirement")
+    f.add_argument("req_id", metavar="REQ-ID", help="requirement uid, e.g. CTL-CONV-001")
+    f.add_argument("--budget", type=_positive_int, default=40, help="simulation budget (default: 40)")
+    f.add_argument("--seed", type=int, default=0, help="search seed (default: 0)")
+    f.add_argument("--requirements", default=None, help="requirements directory")
+    f.add_argument("--out", default="out/falsify", help="evidence directory (default: out/falsify)")
+    f.add_argument("--workers", type=_positive_int, default=None, help="local worker processes")
+    f.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    return p
+
+
+def _input_errors() -> tuple:
+    errs = [FreeswingInputError]
+    for mod, name in (("plant", "PlantError"), ("controller_fmu", "ControllerError")):
+        try:
+            errs.append(getattr(importlib.import_module(mod), name))
+        except (ImportError, AttributeError):
+            pass
+    return tuple(errs)
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``freeswing`` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    module, func = _COMMANDS[args.command]
+    try:
+        fn = getattr(importlib.import_module(module), func)
+        rc = fn(args)
+    except _input_errors() as exc:
+        print(f"freeswing {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"freeswing {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
