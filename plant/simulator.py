@@ -1,0 +1,419 @@
+"""The free-floating manipulator plant: MuJoCo RK4 with free-swinging joint failure.
+
+Equation of motion (model-and-control.md §1): ``M(q) ν̇ + c(q, ν) = [0_6; τ]`` with
+ν = [v_b (inertial), ω_b (base frame), θ̇]. τ_i = −d_i θ̇_i at a failed joint, else
+τ_cmd,i + τ_dist,i(t) + τ_ext,i. τ is held over each internal RK4 step (zero-order hold) and
+evaluated at its start, t_k = k · step_size from an integer step counter k.
+"""
+
+import math
+from dataclasses import dataclass, fields
+
+import mujoco
+import numpy as np
+
+from .attitude import attitude_error, quat_normalize
+from .disturbance import SinusoidalDisturbance
+from .errors import PlantError
+from .mjcf import apply_plant_options, load_model, resolve_model_file, scale_mass_properties
+
+__all__ = ["PlantConfig", "FreeFloatingPlant", "DEFAULT_Q0", "OUTPUT_NAMES"]
+
+#: Default initial joint angles of the SSRMS-type arm, rad: (0, 30, 30, -60, 30, 30, 0) deg.
+DEFAULT_Q0 = tuple(math.radians(a) for a in (0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0))
+
+#: Output names and order of :meth:`FreeFloatingPlant.outputs` (the plant FMU's outputs).
+OUTPUT_NAMES = ("q", "qd", "base_pos", "base_vel", "base_quat", "base_omega", "base_att_err",
+                "eef_pos", "tau_applied", "momentum_lin", "momentum_ang")
+
+_JOINT_FIELDS = ("free_swinging", "failure_time", "passive_damping", "dist_amplitude",
+                 "dist_frequency", "dist_phase", "dist_bias", "q0", "qd0")
+_BODY_FIELDS = ("link_mass_scale", "link_inertia_scale")
+_STEP_TOL = 1e-9
+
+
+def _as_tuple(name, value, kind):
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise PlantError(f"{name}: must be a sequence of {kind} values, got {value!r}")
+    out = []
+    for x in (value.tolist() if isinstance(value, np.ndarray) else value):
+        if kind == "bool":
+            if isinstance(x, (bool, np.bool_)) or (isinstance(x, (int, np.integer)) and x in (0, 1)):
+                out.append(bool(x))
+                continue
+            raise PlantError(f"{name}: must contain booleans, got {x!r}")
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+            raise PlantError(f"{name}: must contain finite numbers, got {x!r}")
+        if not math.isfinite(float(x)):
+            raise PlantError(f"{name}: must contain finite numbers, got {x!r}")
+        out.append(float(x))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Validated plant parameters (the plant FMU's parameters, architecture.md §3).
+
+    Per-joint fields take one value per arm joint (n of them); ``None`` selects the default
+    (``False``/zeros; ``q0``: :data:`DEFAULT_Q0` for a 7-joint model, else zeros). Body fields take
+    one value per body including the base (8 for ssrms7); ``None`` = ones. Lengths are checked
+    against the model when the plant is built.
+
+    Attributes
+    ----------
+    model_file : str or None
+        MJCF path; ``None``/``""`` = bundled ``plant/models/ssrms7.xml``.
+    free_swinging : tuple of bool, (n,)
+        Joint i fails free-swinging at ``failure_time[i]``.
+    failure_time : tuple of float, (n,)
+        s, >= 0.
+    passive_damping : tuple of float, (n,)
+        N·m·s/rad, >= 0, viscous friction left in a failed joint.
+    link_mass_scale, link_inertia_scale : tuple of float, (nbody,)
+        Truth/nominal factors, > 0.
+    dist_amplitude, dist_frequency, dist_phase, dist_bias : tuple of float, (n,)
+        N·m, Hz (>= 0), rad, N·m.
+    q0, qd0 : tuple of float, (n,)
+        rad, rad/s.
+    step_size : float
+        Internal RK4 step, s, > 0 and <= 1.
+    """
+
+    model_file: str = None
+    free_swinging: tuple = None
+    failure_time: tuple = None
+    passive_damping: tuple = None
+    link_mass_scale: tuple = None
+    link_inertia_scale: tuple = None
+    dist_amplitude: tuple = None
+    dist_frequency: tuple = None
+    dist_phase: tuple = None
+    dist_bias: tuple = None
+    q0: tuple = None
+    qd0: tuple = None
+    step_size: float = 1e-3
+
+    def __post_init__(self):
+        mf = self.model_file
+        if mf is not None and not isinstance(mf, str):
+            if hasattr(mf, "__fspath__"):
+                object.__setattr__(self, "model_file", str(mf))
+            else:
+                raise PlantError(f"model_file: must be a path string or None, got {type(mf).__name__}")
+        for name in _JOINT_FIELDS + _BODY_FIELDS:
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, _as_tuple(name, v, "bool" if name == "free_swinging" else "float"))
+        s = self.step_size
+        if isinstance(s, bool) or not isinstance(s, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(float(s)) or not 0.0 < float(s) <= 1.0:
+            raise PlantError(f"step_size: must be a finite number in (0, 1] s, got {s!r}")
+        object.__setattr__(self, "step_size", float(s))
+        for name in ("failure_time", "passive_damping", "dist_frequency"):
+            v = getattr(self, name)
+            if v is not None and any(x < 0.0 for x in v):
+                raise PlantError(f"{name}: must be >= 0, got {v}")
+        for name in _BODY_FIELDS:
+            v = getattr(self, name)
+            if v is not None and any(x <= 0.0 for x in v):
+                raise PlantError(f"{name}: must be > 0 (a physical mass/inertia), got {v}")
+
+    def resolved(self, n, n_bodies):
+        """Copy with every ``None`` replaced by its default, lengths checked.
+
+        Parameters
+        ----------
+        n : int
+            Number of arm joints of the model.
+        n_bodies : int
+            Number of bodies including the base.
+
+        Raises
+        ------
+        PlantError
+            A field of the wrong length.
+        """
+        kw = {}
+        for name in _JOINT_FIELDS:
+            v = getattr(self, name)
+            if v is None:
+                if name == "free_swinging":
+                    v = (False,) * n
+                elif name == "q0":
+                    v = DEFAULT_Q0 if n == 7 else (0.0,) * n
+                else:
+                    v = (0.0,) * n
+            elif len(v) != n:
+                raise PlantError(f"{name}: needs one value per arm joint ({n}), got {len(v)}")
+            kw[name] = v
+        for name in _BODY_FIELDS:
+            v = getattr(self, name)
+            if v is None:
+                v = (1.0,) * n_bodies
+            elif len(v) != n_bodies:
+                raise PlantError(f"{name}: needs one value per body incl. the base ({n_bodies}), got {len(v)}")
+            kw[name] = v
+        return PlantConfig(model_file=self.model_file, step_size=self.step_size, **kw)
+
+
+class FreeFloatingPlant:
+    """Truth physics of the free-floating manipulator (one MuJoCo model and data).
+
+    Parameters
+    ----------
+    config : PlantConfig, optional
+        Parameters; default ``PlantConfig()``.
+
+    Raises
+    ------
+    PlantError
+        Unusable model file or a config field that does not fit the model.
+
+    Attributes
+    ----------
+    n : int
+        Number of arm joints.
+    config : PlantConfig
+        The resolved configuration (no ``None`` left).
+    model, data : mujoco.MjModel, mujoco.MjData
+        The truth model (scaled masses/inertias, plant options) and its state.
+    """
+
+    def __init__(self, config=None):
+        if config is None:
+            config = PlantConfig()
+        if not isinstance(config, PlantConfig):
+            raise PlantError(f"config: must be a PlantConfig, got {type(config).__name__}")
+        path = resolve_model_file(config.model_file)
+        model = load_model(path)
+        n = model.njnt - 1
+        cfg = config.resolved(n, model.nbody - 1)
+        self.config = cfg
+        self.model_path = path
+        self.n = n
+        h = cfg.step_size
+        scale_mass_properties(model, cfg.link_mass_scale, cfg.link_inertia_scale)
+        apply_plant_options(model, h)
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self._h = h
+        d = self.data
+        # views into MuJoCo's arrays (hinge DOFs follow the 6 free-joint DOFs, in order)
+        self._qpos_arm = d.qpos[7:7 + n]
+        self._qvel_arm = d.qvel[6:6 + n]
+        self._qfrc_arm = d.qfrc_applied[6:6 + n]
+        self._fs = np.array(cfg.free_swinging, dtype=bool)
+        self._any_fs = bool(self._fs.any())
+        self._tfail = np.array(cfg.failure_time, dtype=float)
+        self._damp = np.array(cfg.passive_damping, dtype=float)
+        self._dist = SinusoidalDisturbance(cfg.dist_amplitude, cfg.dist_frequency,
+                                           cfg.dist_phase, cfg.dist_bias)
+        self._q0 = np.array(cfg.q0, dtype=float)
+        self._qd0 = np.array(cfg.qd0, dtype=float)
+        self._base_cmd = np.zeros(n)      # tau_cmd + tau_ext + bias over one do_step
+        self._tau = np.zeros(n)           # torque of the current internal step
+        self._failed = np.zeros(n, dtype=bool)
+        self._damp_tau = np.zeros(n)
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "eef")
+        self._eef_site = sid if sid >= 0 else None
+        self._eef_body = model.nbody - 1
+        self._state_spec = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+        self._state_size = mujoco.mj_stateSize(model, self._state_spec)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def t(self):
+        """Simulated time, s (= step counter · step_size)."""
+        return self._k * self._h
+
+    @property
+    def step_count(self):
+        """Number of internal RK4 steps taken since reset."""
+        return self._k
+
+    def reset(self):
+        """Back to the initial state: base at its MJCF pose at rest, joints at q0/qd0, t = 0."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self._k = 0
+        self._qpos_arm[:] = self._q0
+        self._qvel_arm[:] = self._qd0
+        d.qvel[:6] = 0.0
+        d.time = 0.0
+        self._quat0 = quat_normalize(d.qpos[3:7].copy())
+        self._kinematics()
+        self._com0 = d.subtree_com[1].copy()
+        # tau_applied before any step: what zero command would apply at t = 0
+        self._base_cmd[:] = self._dist.bias
+        self._compute_tau(0.0)
+        self._qfrc_arm[:] = self._tau
+        self._outputs_valid = False
+
+    def get_state(self):
+        """Full state as a dict of copies (picklable); :meth:`set_state` restores it exactly.
+
+        Keys: ``k`` (int step counter), ``time`` (s), ``mj_state`` (MuJoCo integration state:
+        time, qpos, qvel, act, warm start, applied forces ...), ``tau_applied`` (N·m, (n,)).
+        """
+        st = np.empty(self._state_size)
+        mujoco.mj_getState(self.model, self.data, st, self._state_spec)
+        return {"k": int(self._k), "time": self.t, "mj_state": st, "tau_applied": self._tau.copy()}
+
+    def set_state(self, state):
+        """Restore a state returned by :meth:`get_state` of a plant with the same config.
+
+        Raises
+        ------
+        PlantError
+            Missing keys or arrays of the wrong size.
+        """
+        try:
+            k = state["k"]
+            st = np.asarray(state["mj_state"], dtype=float)
+            tau = np.asarray(state["tau_applied"], dtype=float)
+        except (KeyError, TypeError):
+            raise PlantError("state: must be a dict from get_state() with keys k, mj_state, tau_applied") from None
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise PlantError(f"state: k must be a non-negative integer step counter, got {k!r}")
+        if st.shape != (self._state_size,) or tau.shape != (self.n,):
+            raise PlantError(f"state: mj_state must have {self._state_size} values and tau_applied {self.n}")
+        mujoco.mj_setState(self.model, self.data, st, self._state_spec)
+        self._k = int(k)
+        self._tau[:] = tau
+        self._outputs_valid = False
+
+    # ------------------------------------------------------------------ stepping
+    def _compute_tau(self, t):
+        """Torque of the internal step starting at t (s) into self._tau."""
+        tau = self._tau
+        tau[:] = self._base_cmd
+        self._dist.wave_into(t, tau)
+        if self._any_fs:
+            failed = self._failed
+            np.greater_equal(t, self._tfail, out=failed)
+            failed &= self._fs
+            np.multiply(self._damp, self._qvel_arm, out=self._damp_tau)
+            np.negative(self._damp_tau, out=self._damp_tau)
+            self._damp_tau += 0.0            # -0.0 -> +0.0 for an undamped failed joint
+            np.copyto(tau, self._damp_tau, where=failed)
+        return tau
+
+    def _n_internal(self, h):
+        if isinstance(h, bool):
+            raise PlantError(f"h: must be a positive whole multiple of step_size {self._h} s, got {h!r}")
+        try:
+            hf = float(h)
+        except (TypeError, ValueError):
+            raise PlantError(f"h: must be a positive whole multiple of step_size {self._h} s, got {h!r}") from None
+        if not math.isfinite(hf) or hf <= 0.0:
+            raise PlantError(f"h: must be a positive whole multiple of step_size {self._h} s, got {h!r}")
+        N = round(hf / self._h)
+        if N < 1 or abs(N * self._h - hf) > _STEP_TOL * hf:
+            raise PlantError(f"h: communication step {hf!r} s is not a whole multiple of step_size {self._h} s")
+        return N
+
+    def _torque_arg(self, name, value):
+        a = np.asarray(value, dtype=float)
+        if a.shape != (self.n,):
+            raise PlantError(f"{name}: must have shape ({self.n},) N.m, got {a.shape}")
+        return a
+
+    def do_step(self, tau_cmd, h, tau_ext=None):
+        """Advance by one communication step ``h`` with the torques held (zero-order hold).
+
+        Parameters
+        ----------
+        tau_cmd : array_like, shape (n,)
+            Commanded joint torques, N·m (ignored at failed joints).
+        h : float
+            Communication step, s; a whole number of ``step_size`` (relative tolerance 1e-9).
+        tau_ext : array_like, shape (n,), optional
+            Extra external joint disturbance, N·m, added at active joints.
+
+        Raises
+        ------
+        PlantError
+            Bad ``h`` or torque shape/values, or the state became non-finite (diverged).
+        """
+        N = self._n_internal(h)
+        base = self._base_cmd
+        np.add(self._torque_arg("tau_cmd", tau_cmd), self._dist.bias, out=base)
+        if tau_ext is not None:
+            base += self._torque_arg("tau_ext", tau_ext)
+        if not math.isfinite(base.sum()):
+            raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
+        m, d, hs = self.model, self.data, self._h
+        qfrc = self._qfrc_arm
+        step = mujoco.mj_step
+        compute = self._compute_tau
+        k = self._k
+        for _ in range(N):
+            qfrc[:] = compute(k * hs)
+            step(m, d)
+            k += 1
+            d.time = k * hs
+        self._k = k
+        self._outputs_valid = False
+        if not math.isfinite(d.qvel.sum() + d.qpos.sum()):
+            raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * hs} s")
+
+    # ------------------------------------------------------------------ outputs
+    def _kinematics(self):
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_subtreeVel(m, d)
+
+    def momentum(self):
+        """Total linear (kg·m/s) and angular (kg·m²/s, about the initial system COM) momentum,
+        inertial frame, at the current state: tuple of two (3,) arrays."""
+        if not self._outputs_valid:
+            self._kinematics()
+            self._outputs_valid = True
+        m, d = self.model, self.data
+        P = m.body_subtreemass[1] * d.subtree_linvel[1]
+        L = d.subtree_angmom[1] + np.cross(d.subtree_com[1] - self._com0, P)
+        return P, L
+
+    def system_com(self):
+        """Current system centre of mass, inertial frame, m, (3,)."""
+        if not self._outputs_valid:
+            self._kinematics()
+            self._outputs_valid = True
+        return self.data.subtree_com[1].copy()
+
+    def outputs(self):
+        """Plant outputs at the current time (architecture.md §3), as a dict of fresh arrays.
+
+        Returns
+        -------
+        dict of str -> ndarray
+            ``q`` (n,) rad, ``qd`` (n,) rad/s, ``base_pos`` (3,) m and ``base_vel`` (3,) m/s of the
+            base origin in the inertial frame, ``base_quat`` (4,) (w, x, y, z), ``base_omega`` (3,)
+            rad/s in the base frame, ``base_att_err`` (3,) rad (rotation vector of q_b0⁻¹ ⊗ q_b),
+            ``eef_pos`` (3,) m, ``tau_applied`` (n,) N·m (torque of the last internal step),
+            ``momentum_lin`` (3,) kg·m/s, ``momentum_ang`` (3,) kg·m²/s (about the initial
+            system COM), inertial frame.
+        """
+        d = self.data
+        if not self._outputs_valid:
+            self._kinematics()
+            self._outputs_valid = True
+        quat = quat_normalize(d.qpos[3:7])
+        P, L = self.momentum()
+        eef = d.site_xpos[self._eef_site] if self._eef_site is not None else d.xpos[self._eef_body]
+        return {
+            "q": self._qpos_arm.copy(),
+            "qd": self._qvel_arm.copy(),
+            "base_pos": d.qpos[0:3].copy(),
+            "base_vel": d.qvel[0:3].copy(),
+            "base_quat": quat,
+            "base_omega": d.qvel[3:6].copy(),
+            "base_att_err": attitude_error(self._quat0, quat),
+            "eef_pos": eef.copy(),
+            "tau_applied": self._tau.copy(),
+            "momentum_lin": P,
+            "momentum_ang": L,
+        }
