@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 import mujoco
 import numpy as np
 
-from .attitude import attitude_error, quat_normalize
+from .attitude import quat_normalize
 from .disturbance import SinusoidalDisturbance
 from .errors import PlantError
 from .mjcf import apply_plant_options, load_model, resolve_model_file, scale_mass_properties
@@ -30,6 +30,15 @@ _JOINT_FIELDS = ("free_swinging", "failure_time", "passive_damping", "dist_ampli
                  "dist_frequency", "dist_phase", "dist_bias", "q0", "qd0")
 _BODY_FIELDS = ("link_mass_scale", "link_inertia_scale")
 _STEP_TOL = 1e-9
+_NEVER = 1 << 62
+
+
+def _first_step_at(t_fail, h):
+    """Smallest integer k >= 0 with k * h >= t_fail (the float comparison used for t = k h)."""
+    k = max(0, int(math.floor(t_fail / h)) - 2)
+    while k * h < t_fail:
+        k += 1
+    return k
 
 
 def _as_tuple(name, value, kind):
@@ -202,21 +211,22 @@ class FreeFloatingPlant:
         self._qpos_arm = d.qpos[7:7 + n]
         self._qvel_arm = d.qvel[6:6 + n]
         self._qfrc_arm = d.qfrc_applied[6:6 + n]
-        self._fs = np.array(cfg.free_swinging, dtype=bool)
-        self._any_fs = bool(self._fs.any())
-        self._tfail = np.array(cfg.failure_time, dtype=float)
-        self._damp = np.array(cfg.passive_damping, dtype=float)
+        self._qvel_all = d.qvel
+        # failure schedule: joint i is failed during internal step k iff k >= self._kfail[i],
+        # the first k with k * step_size >= failure_time[i] (same float test as t >= failure_time)
+        self._kfail = [_first_step_at(tf, h) if fs else None
+                       for fs, tf in zip(cfg.free_swinging, cfg.failure_time)]
+        self._neg_damp = [-float(x) for x in cfg.passive_damping]
         self._dist = SinusoidalDisturbance(cfg.dist_amplitude, cfg.dist_frequency,
                                            cfg.dist_phase, cfg.dist_bias)
+        self._wave = np.zeros(n)
         self._q0 = np.array(cfg.q0, dtype=float)
         self._qd0 = np.array(cfg.qd0, dtype=float)
         self._base_cmd = np.zeros(n)      # tau_cmd + tau_ext + bias over one do_step
-        self._tau = np.zeros(n)           # torque of the current internal step
-        self._failed = np.zeros(n, dtype=bool)
-        self._damp_tau = np.zeros(n)
         sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "eef")
         self._eef_site = sid if sid >= 0 else None
         self._eef_body = model.nbody - 1
+        self._last_h, self._last_n = None, 0
         self._state_spec = int(mujoco.mjtState.mjSTATE_INTEGRATION)
         self._state_size = mujoco.mj_stateSize(model, self._state_spec)
         self.reset()
@@ -242,12 +252,14 @@ class FreeFloatingPlant:
         d.qvel[:6] = 0.0
         d.time = 0.0
         self._quat0 = quat_normalize(d.qpos[3:7].copy())
+        self._quat0c = tuple((self._quat0 * np.array([1.0, -1.0, -1.0, -1.0])).tolist())
         self._kinematics()
         self._com0 = d.subtree_com[1].copy()
+        self._total_mass = float(m.body_subtreemass[1])
+        self._update_failed(0)
         # tau_applied before any step: what zero command would apply at t = 0
         self._base_cmd[:] = self._dist.bias
-        self._compute_tau(0.0)
-        self._qfrc_arm[:] = self._tau
+        self._apply_tau(0)
         self._outputs_valid = False
 
     def get_state(self):
@@ -258,7 +270,7 @@ class FreeFloatingPlant:
         """
         st = np.empty(self._state_size)
         mujoco.mj_getState(self.model, self.data, st, self._state_spec)
-        return {"k": int(self._k), "time": self.t, "mj_state": st, "tau_applied": self._tau.copy()}
+        return {"k": int(self._k), "time": self.t, "mj_state": st, "tau_applied": self._qfrc_arm.copy()}
 
     def set_state(self, state):
         """Restore a state returned by :meth:`get_state` of a plant with the same config.
@@ -280,24 +292,45 @@ class FreeFloatingPlant:
             raise PlantError(f"state: mj_state must have {self._state_size} values and tau_applied {self.n}")
         mujoco.mj_setState(self.model, self.data, st, self._state_spec)
         self._k = int(k)
-        self._tau[:] = tau
+        self._qfrc_arm[:] = tau          # (also inside mj_state) the torque of the last step
+        self._update_failed(self._k)
         self._outputs_valid = False
 
     # ------------------------------------------------------------------ stepping
-    def _compute_tau(self, t):
-        """Torque of the internal step starting at t (s) into self._tau."""
-        tau = self._tau
-        tau[:] = self._base_cmd
-        self._dist.wave_into(t, tau)
-        if self._any_fs:
-            failed = self._failed
-            np.greater_equal(t, self._tfail, out=failed)
-            failed &= self._fs
-            np.multiply(self._damp, self._qvel_arm, out=self._damp_tau)
-            np.negative(self._damp_tau, out=self._damp_tau)
-            self._damp_tau += 0.0            # -0.0 -> +0.0 for an undamped failed joint
-            np.copyto(tau, self._damp_tau, where=failed)
-        return tau
+    def _update_failed(self, k):
+        """Failed-joint lists valid from internal step k on, and the step of the next change."""
+        failed, nxt = [], None
+        for i, kf in enumerate(self._kfail):
+            if kf is None:
+                continue
+            if k >= kf:
+                failed.append(i)
+            elif nxt is None or kf < nxt:
+                nxt = kf
+        self._failed_damped = [(i, self._neg_damp[i]) for i in failed if self._neg_damp[i] != 0.0]
+        self._failed_free = failed if not self._failed_damped else \
+            [i for i in failed if self._neg_damp[i] == 0.0]
+        self._next_change = nxt if nxt is not None else _NEVER
+
+    def _apply_tau(self, k):
+        """Write the torque of internal step k (starting at t = k * step_size) into qfrc_applied."""
+        qfrc = self._qfrc_arm
+        dist = self._dist
+        if dist.has_wave:
+            w = self._wave
+            np.multiply(dist.omega, k * self._h, out=w)
+            w += dist.phase
+            np.sin(w, out=w)
+            w *= dist.amplitude
+            np.add(self._base_cmd, w, out=qfrc)
+        else:
+            qfrc[:] = self._base_cmd
+        for i in self._failed_free:
+            qfrc[i] = 0.0
+        if self._failed_damped:
+            qd = self._qvel_arm
+            for i, nd in self._failed_damped:
+                qfrc[i] = nd * qd[i]          # -d_i * qd_i
 
     def _n_internal(self, h):
         if isinstance(h, bool):
@@ -336,7 +369,11 @@ class FreeFloatingPlant:
         PlantError
             Bad ``h`` or torque shape/values, or the state became non-finite (diverged).
         """
-        N = self._n_internal(h)
+        if type(h) is float and h == self._last_h:   # cached validation of the usual constant h
+            N = self._last_n
+        else:
+            N = self._n_internal(h)
+            self._last_h, self._last_n = float(h), N
         base = self._base_cmd
         np.add(self._torque_arg("tau_cmd", tau_cmd), self._dist.bias, out=base)
         if tau_ext is not None:
@@ -344,18 +381,19 @@ class FreeFloatingPlant:
         if not math.isfinite(base.sum()):
             raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
         m, d, hs = self.model, self.data, self._h
-        qfrc = self._qfrc_arm
         step = mujoco.mj_step
-        compute = self._compute_tau
+        apply = self._apply_tau
         k = self._k
         for _ in range(N):
-            qfrc[:] = compute(k * hs)
+            if k >= self._next_change:
+                self._update_failed(k)
+            apply(k)
             step(m, d)
             k += 1
-            d.time = k * hs
+        d.time = k * hs                  # time from the integer counter, not accumulated
         self._k = k
         self._outputs_valid = False
-        if not math.isfinite(d.qvel.sum() + d.qpos.sum()):
+        if not math.isfinite(self._qvel_all.sum()):      # qpos follows qvel: one check suffices
             raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * hs} s")
 
     # ------------------------------------------------------------------ outputs
@@ -366,16 +404,23 @@ class FreeFloatingPlant:
         mujoco.mj_comVel(m, d)
         mujoco.mj_subtreeVel(m, d)
 
+    def _momentum(self):
+        d = self.data
+        M = self._total_mass
+        vx, vy, vz = d.subtree_linvel[1]
+        px, py, pz = M * vx, M * vy, M * vz
+        cx, cy, cz = d.subtree_com[1] - self._com0
+        lx, ly, lz = d.subtree_angmom[1]
+        return (np.array([px, py, pz]),
+                np.array([lx + cy * pz - cz * py, ly + cz * px - cx * pz, lz + cx * py - cy * px]))
+
     def momentum(self):
         """Total linear (kg·m/s) and angular (kg·m²/s, about the initial system COM) momentum,
         inertial frame, at the current state: tuple of two (3,) arrays."""
         if not self._outputs_valid:
             self._kinematics()
             self._outputs_valid = True
-        m, d = self.model, self.data
-        P = m.body_subtreemass[1] * d.subtree_linvel[1]
-        L = d.subtree_angmom[1] + np.cross(d.subtree_com[1] - self._com0, P)
-        return P, L
+        return self._momentum()
 
     def system_com(self):
         """Current system centre of mass, inertial frame, m, (3,)."""
@@ -401,19 +446,38 @@ class FreeFloatingPlant:
         if not self._outputs_valid:
             self._kinematics()
             self._outputs_valid = True
-        quat = quat_normalize(d.qpos[3:7])
-        P, L = self.momentum()
+        w, x, y, z = d.qpos[3:7].tolist()
+        inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w * inv, x * inv, y * inv, z * inv
+        P, L = self._momentum()
         eef = d.site_xpos[self._eef_site] if self._eef_site is not None else d.xpos[self._eef_body]
         return {
             "q": self._qpos_arm.copy(),
             "qd": self._qvel_arm.copy(),
             "base_pos": d.qpos[0:3].copy(),
             "base_vel": d.qvel[0:3].copy(),
-            "base_quat": quat,
+            "base_quat": np.array([w, x, y, z]),
             "base_omega": d.qvel[3:6].copy(),
-            "base_att_err": attitude_error(self._quat0, quat),
+            "base_att_err": _rel_rotvec(self._quat0c, w, x, y, z),
             "eef_pos": eef.copy(),
-            "tau_applied": self._tau.copy(),
+            "tau_applied": self._qfrc_arm.copy(),
             "momentum_lin": P,
             "momentum_ang": L,
         }
+
+
+def _rel_rotvec(q0c, w, x, y, z):
+    """Rotation vector of conj(q0) ⊗ q (scalar math; same formulas as attitude.attitude_error)."""
+    aw, ax, ay, az = q0c
+    rw = aw * w - ax * x - ay * y - az * z
+    rx = aw * x + w * ax + (ay * z - az * y)
+    ry = aw * y + w * ay + (az * x - ax * z)
+    rz = aw * z + w * az + (ax * y - ay * x)
+    if rw < 0.0:
+        rw, rx, ry, rz = -rw, -rx, -ry, -rz
+    s = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if s < 1e-8:
+        scale = 2.0 / rw if rw != 0.0 else 2.0
+    else:
+        scale = 2.0 * math.atan2(s, rw) / s
+    return np.array([rx * scale, ry * scale, rz * scale])

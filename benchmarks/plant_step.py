@@ -1,0 +1,59 @@
+"""µs per plant step (RK4, 1 ms) through FreeFloatingPlant.do_step vs a bare mujoco.mj_step loop.
+
+Run: ``cd /work/main && python benchmarks/plant_step.py [n_steps]``. Prints one run of each:
+the bare loop (the floor: mj_step with a fixed qfrc_applied on the plant's own truth model),
+do_step with h = step_size (one internal step per call, torque recomputed), do_step with
+h = 10 step_size (Python loop over internal steps only), and the outputs() cost.
+"""
+
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from plant import FreeFloatingPlant, PlantConfig  # noqa: E402
+
+
+def main(n=20000):
+    cfg = PlantConfig(free_swinging=(False, False, False, True, False, True, False),
+                      passive_damping=(0, 0, 0, 0.1, 0, 0.1, 0),
+                      dist_amplitude=(5.0,) * 7, dist_frequency=(0.2,) * 7, step_size=1e-3)
+    tau = np.linspace(-10, 10, 7)
+
+    p = FreeFloatingPlant(cfg)
+    m, d = p.model, p.data
+    d.qfrc_applied[6:] = tau
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(m, d)
+    bare = (time.perf_counter() - t0) / n * 1e6
+
+    p = FreeFloatingPlant(cfg)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        p.do_step(tau, 1e-3)
+    one = (time.perf_counter() - t0) / n * 1e6
+
+    p = FreeFloatingPlant(cfg)
+    t0 = time.perf_counter()
+    for _ in range(n // 10):
+        p.do_step(tau, 1e-2)
+    ten = (time.perf_counter() - t0) / n * 1e6
+
+    t0 = time.perf_counter()
+    for _ in range(n // 10):
+        p.outputs()
+    outs = (time.perf_counter() - t0) / (n // 10) * 1e6
+
+    print(f"bare mujoco.mj_step (RK4, 1 ms)     : {bare:7.2f} us/step")
+    print(f"FreeFloatingPlant.do_step(h=1 ms)   : {one:7.2f} us/step   ratio to bare {one / bare:5.2f}")
+    print(f"FreeFloatingPlant.do_step(h=10 ms)  : {ten:7.2f} us/step   ratio to bare {ten / bare:5.2f}")
+    print(f"FreeFloatingPlant.outputs()         : {outs:7.2f} us/call")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 20000)
