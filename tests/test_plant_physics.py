@@ -90,13 +90,21 @@ def test_energy_and_momentum_constant_without_torque():
     E0 = _kinetic_energy(p)
     o0 = p.outputs()
     P0, L0 = o0["momentum_lin"], o0["momentum_ang"]
-    assert E0 > 1.0 and np.linalg.norm(L0) > 1.0
+    assert E0 > 1.0 and np.linalg.norm(L0) > 1.0 and np.linalg.norm(P0) > 1.0
+    com0 = p.system_com()
+    assert np.linalg.norm(com0) > 0.5          # the reference point matters when P != 0
+    P_ind, L_ind, _ = _independent_momentum(p, com0)
+    np.testing.assert_allclose(P0, P_ind, atol=1e-10)
+    np.testing.assert_allclose(L0, L_ind, atol=1e-10)
     drift = 0.0
     for _ in range(200):                                     # 20 s
         p.do_step(np.zeros(7), 0.1)
         drift = max(drift, abs(_kinetic_energy(p) - E0))
     o = p.outputs()
     assert drift < 1e-7 * E0
+    P_ind, L_ind, com = _independent_momentum(p, com0)
+    np.testing.assert_allclose(o["momentum_ang"], L_ind, atol=1e-10)
+    assert np.linalg.norm(com - com0) > 0.1    # the COM drifts with the non-zero momentum
     np.testing.assert_allclose(o["momentum_ang"], L0, rtol=0, atol=1e-8 * np.linalg.norm(L0))
     np.testing.assert_allclose(o["momentum_lin"], P0, rtol=0, atol=1e-8 * max(np.linalg.norm(P0), 1.0))
     assert np.max(np.abs(o["q"] - p.config.q0)) > 0.1       # it did move
