@@ -1,0 +1,668 @@
+"""The free-swinging-joint controller: TSMC, AFTSMC and a computed-torque PD baseline.
+
+A digital sampled controller. :meth:`SwingFailureController.step` is called once per control step
+with the measurements at t and returns the active-joint torques held over the step (zero at the
+passive joints). Per step (model-and-control.md §3-6):
+
+1. nominal ``M(q)``, ``c(q, nu)`` from the controller's own MJCF at the measured state;
+2. coupling ``nu_dot_u = J_c theta_dd_A + g_c``;
+3. controlled variables y, their map ``y_dd = A theta_dd_A + b`` (``A = S_y J_c``,
+   ``b = S_y g_c + h_y``), errors to the reference;
+4. commanded ``y_dd_cmd``:
+   TSMC ``y_dd_d - alpha (P/Q) max(|e|, e_min)^(P/Q-1) e_dot - eta sat(s) - k s``,
+   AFTSMC the same ``- d_hat``, baseline ``y_dd_d - K_p e - K_d e_dot``;
+5. ``theta_dd_A = A+ (y_dd_cmd - b) + (I - A+ A)(-K_n theta_dot_A)`` with the damped
+   pseudo-inverse ``A+ = A^T (A A^T + lambda^2 I)^-1``, ``lambda = 0`` while
+   ``sigma_min(A) >= sigma_0`` and ``lambda^2 = lambda_max^2 (1 - (sigma_min/sigma_0)^2)`` below;
+6. ``tau_A = M_aa theta_dd_A + M_au (J_c theta_dd_A + g_c) + c_a``, clipped to ``+-tau_max``.
+
+Tasks: 1, y = passive joint angles, constant targets. 2, y = [passive joint angle(s) (quintic from
+the latched start to the target over ``move_time``), base attitude ``2 vec(q_b0^-1 (x) q_b)``
+(3, reference 0)].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.linalg import lapack
+
+from .attitude import _attitude_into
+from .coupling import Coupling
+from .errors import ControllerError
+from .fuzzy import FuzzyEstimator
+from .nominal import NominalModel, Partition
+from .reference import quintic_profile
+
+__all__ = ["ControllerConfig", "SwingFailureController", "MODES", "TASKS"]
+
+#: mode names; FMU integer codes are the positions (0 TSMC, 1 AFTSMC, 2 baseline)
+MODES = ("TSMC", "AFTSMC", "baseline")
+TASKS = (1, 2)
+_PER_CHANNEL_POSITIVE = ("alpha", "k", "eta", "b", "gamma", "s_range", "sd_range", "d_range")
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def _as_tuple_or_scalar(name, v):
+    """Scalar -> float; sequence -> tuple of float; anything else -> ControllerError."""
+    if _is_num(v):
+        return float(v)
+    if isinstance(v, (list, tuple, np.ndarray)):
+        vals = list(np.asarray(v).ravel()) if isinstance(v, np.ndarray) else list(v)
+        if not vals or not all(_is_num(x) for x in vals):
+            raise ControllerError(f"{name} must be a number or a non-empty list of numbers (got {v!r})")
+        return tuple(float(x) for x in vals)
+    raise ControllerError(f"{name} must be a number or a list of numbers (got {v!r})")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Configuration of :class:`SwingFailureController` (SI units; validated on construction).
+
+    Per-channel parameters (``alpha, k, eta, b, gamma, s_range, sd_range, d_range``) take one value
+    for every controlled variable or one per controlled variable (m values); in task 2 a pair
+    ``(v_passive, v_attitude)`` is also accepted (the seed's eta1, eta2).
+
+    Attributes
+    ----------
+    mode : {"TSMC", "AFTSMC", "baseline"} or {0, 1, 2}
+        Control law (integers are the FMU codes; stored as the name).
+    task : {1, 2}
+        1 regulate the passive joints to constant targets; 2 track a quintic on the passive
+        joint(s) while holding the base attitude at its latched initial value.
+    model_file : str or None
+        Nominal MJCF; None/"" = bundled ``controller_fmu/models/ssrms7.xml``.
+    free_swinging : sequence of bool, length n
+        Joints the controller treats as passive (required).
+    target : sequence of float or None
+        Target angles, rad: n values (used at passive joints only) or n_p values (one per passive
+        joint, ascending joint order). None = hold the passive angles latched at the first step.
+    move_time : float
+        Duration of the task-2 quintic, s (> 0).
+    control_step : float
+        Sample time, s (> 0): the backward difference of s and the adaptation step.
+    P, Q : int
+        Odd positive exponents with P < Q (manifold power P/Q). Defaults 3, 5 (seed).
+    alpha, k, eta, b : float or sequence
+        Manifold gain (rad^(1-P/Q)/s), reaching-law linear gain (1/s), switching gain
+        (rad/s^2), boundary layer (rad/s); all > 0. Defaults 0.1, 0.1, 1.5, 0.03 (seed).
+    e_min : float
+        Floor of ``|e|`` in ``|e|^(P/Q-1)`` (rad, > 0), default 1e-4.
+    gamma : float or sequence
+        Fuzzy adaptation rate (> 0), default 20 (prototype finding, model-and-control.md §8:
+        task-2 AFTSMC needs fast adaptation).
+    s_range : float or sequence
+        Universe of s (rad/s, > 0), default 0.1 (~3 b: s lives mostly in the boundary layer; a
+        20 deg error at rest starts at s0 = alpha 0.349^0.6 = 0.053).
+    sd_range : float or sequence
+        Universe of s_dot (rad/s^2, > 0), default 1.0 (of the order of the TSMC switching gain
+        that covers the lumped disturbance).
+    d_range : float or sequence
+        Expected disturbance scale in y_dd units (rad/s^2, > 0), default 0.5 (prototype finding);
+        sets the prior centres and the default projection bound.
+    theta_max : float, sequence or None
+        Projection bound ``|theta_l| <= theta_max``; None = 2 d_range.
+    theta_init : {"zero", "prior"}
+        Initial fuzzy parameters: "zero" (pure adaptation, default: the prototype's converging
+        choice; the rule-table prior injects a PD-like term d_range(s + s_dot) that acts before
+        anything is learnt) or "prior" (``d_range c_h``).
+    sd_filter_steps : float
+        Low-pass time constant of the s_dot estimate in control steps (>= 0; 0 = no filter),
+        default 5.
+    tau_max : float or sequence (n)
+        Symmetric clip of commanded torques, N.m (> 0), default 1e4 (so studies see raw peaks).
+    K_n : float
+        Null-space damping of redundant active-joint motion, 1/s (>= 0). Default 1.0, from our
+        own closed-loop sweep on the nominal arm (+20 % masses/inertias, 30 N.m 0.2 Hz on joints
+        1-3): with 0.2 the redundant joints drift so far that TSMC eta=0.1 and AFTSMC diverge,
+        with 1.0 every run of the seed's task-1 pattern behaves (TSMC 1.5 0.02 deg, AFTSMC 0.1
+        0.04 deg); 0.5 and 2.0 are close. The prototype (model-and-control.md §8) saw AFTSMC fail
+        at 0.5 on its arm: the study sweeps K_n in {0, 0.2, 0.5, 1}.
+    sigma_0, lambda_max : float
+        Damped pseudo-inverse: damping starts below sigma_min(A) = sigma_0 and reaches
+        lambda_max at sigma_min = 0. Defaults 0.05, 0.05 (the study's configurations stay above
+        0.17; 0.05 only engages near a coupling singularity).
+    lqr_q, lqr_r : (float, float), float
+        Baseline LQR weights on (e, e_dot) and on the acceleration; defaults (1, 1), 1 give
+        K_p = 1 1/s^2, K_d = sqrt(3) 1/s (omega_n = 1 rad/s, zeta = 0.87).
+    """
+
+    mode: object = "AFTSMC"
+    task: int = 1
+    model_file: object = None
+    free_swinging: object = None
+    target: object = None
+    move_time: float = 20.0
+    control_step: float = 1e-3
+    P: int = 3
+    Q: int = 5
+    alpha: object = 0.1
+    k: object = 0.1
+    eta: object = 1.5
+    b: object = 0.03
+    e_min: float = 1e-4
+    gamma: object = 20.0
+    s_range: object = 0.1
+    sd_range: object = 1.0
+    d_range: object = 0.5
+    theta_max: object = None
+    theta_init: str = "zero"
+    sd_filter_steps: float = 5.0
+    tau_max: object = 1e4
+    K_n: float = 1.0
+    sigma_0: float = 0.05
+    lambda_max: float = 0.05
+    lqr_q: object = (1.0, 1.0)
+    lqr_r: float = 1.0
+
+    def __post_init__(self):
+        put = lambda name, v: object.__setattr__(self, name, v)  # noqa: E731
+        # mode
+        mode = self.mode
+        if _is_num(mode) and float(mode).is_integer() and 0 <= int(mode) < len(MODES):
+            mode = MODES[int(mode)]
+        elif isinstance(mode, str):
+            low = {m.lower(): m for m in MODES}
+            mode = low.get(mode.strip().lower(), mode)
+        if mode not in MODES:
+            raise ControllerError(f"mode is {self.mode!r}; allowed: TSMC, AFTSMC, baseline or 0, 1, 2")
+        put("mode", mode)
+        if not (_is_num(self.task) and float(self.task).is_integer() and int(self.task) in TASKS):
+            raise ControllerError(f"task is {self.task!r}; allowed: 1 or 2")
+        put("task", int(self.task))
+        if self.model_file is not None and not isinstance(self.model_file, (str, bytes)) \
+                and not hasattr(self.model_file, "__fspath__"):
+            raise ControllerError(f"model_file must be a path string or None (got {self.model_file!r})")
+        # free_swinging
+        fs = self.free_swinging
+        if fs is None:
+            raise ControllerError("free_swinging is required; allowed: one bool per joint")
+        if isinstance(fs, (str, bytes)) or not hasattr(fs, "__len__"):
+            raise ControllerError(f"free_swinging must be a list of bools, one per joint (got {fs!r})")
+        fs_vals = list(np.asarray(fs).ravel()) if isinstance(fs, np.ndarray) else list(fs)
+        if not all(isinstance(x, (bool, np.bool_)) or (_is_num(x) and x in (0, 1)) for x in fs_vals):
+            raise ControllerError(f"free_swinging must hold bools (got {fs!r})")
+        fs_t = tuple(bool(x) for x in fs_vals)
+        if not any(fs_t):
+            raise ControllerError("free_swinging has no passive joint; allowed: at least one True")
+        put("free_swinging", fs_t)
+        # target
+        if self.target is not None:
+            tgt = _as_tuple_or_scalar("target", self.target)
+            tgt = (tgt,) if isinstance(tgt, float) else tgt
+            if not all(math.isfinite(x) for x in tgt):
+                raise ControllerError("target has a non-finite value; allowed: finite angles in rad")
+            put("target", tgt)
+        # scalars
+        for name in ("move_time", "control_step", "e_min", "lqr_r"):
+            v = getattr(self, name)
+            if not _is_num(v) or not math.isfinite(v) or v <= 0:
+                raise ControllerError(f"{name} must be a finite number > 0 (got {v!r})")
+            put(name, float(v))
+        for name in ("K_n", "sigma_0", "lambda_max", "sd_filter_steps"):
+            v = getattr(self, name)
+            if not _is_num(v) or not math.isfinite(v) or v < 0:
+                raise ControllerError(f"{name} must be a finite number >= 0 (got {v!r})")
+            put(name, float(v))
+        # exponents
+        for name in ("P", "Q"):
+            v = getattr(self, name)
+            if not _is_num(v) or not math.isfinite(v) or not float(v).is_integer() or v <= 0:
+                raise ControllerError(f"{name} must be a positive odd integer (got {v!r})")
+            if int(v) % 2 == 0:
+                raise ControllerError(f"{name} must be odd (got {int(v)})")
+            put(name, int(v))
+        if self.P >= self.Q:
+            raise ControllerError(f"P must be < Q (got P={self.P}, Q={self.Q})")
+        # per-channel positives
+        for name in _PER_CHANNEL_POSITIVE + ("tau_max",):
+            v = _as_tuple_or_scalar(name, getattr(self, name))
+            vals = (v,) if isinstance(v, float) else v
+            if not all(math.isfinite(x) and x > 0 for x in vals):
+                raise ControllerError(f"{name} must be finite and > 0 (got {getattr(self, name)!r})")
+            put(name, v)
+        if self.theta_max is not None:
+            v = _as_tuple_or_scalar("theta_max", self.theta_max)
+            vals = (v,) if isinstance(v, float) else v
+            if not all(math.isfinite(x) and x > 0 for x in vals):
+                raise ControllerError(f"theta_max must be finite and > 0 or None (got {self.theta_max!r})")
+            put("theta_max", v)
+        if self.theta_init not in ("zero", "prior"):
+            raise ControllerError(f"theta_init is {self.theta_init!r}; allowed: zero, prior")
+        lq = _as_tuple_or_scalar("lqr_q", self.lqr_q)
+        if isinstance(lq, float) or len(lq) != 2 or not all(math.isfinite(x) and x >= 0 for x in lq) \
+                or lq[0] <= 0:
+            raise ControllerError(f"lqr_q must be two finite weights (q_e > 0, q_v >= 0) (got {self.lqr_q!r})")
+        put("lqr_q", lq)
+
+    @property
+    def mode_code(self) -> int:
+        """FMU integer code of the mode (0 TSMC, 1 AFTSMC, 2 baseline)."""
+        return MODES.index(self.mode)
+
+    def as_dict(self) -> dict:
+        """Field name -> value (tuples as lists)."""
+        return {f.name: (list(getattr(self, f.name)) if isinstance(getattr(self, f.name), tuple)
+                         else getattr(self, f.name)) for f in fields(self)}
+
+
+def _per_channel(cfg: ControllerConfig, name: str, m: int, n_p: int) -> np.ndarray:
+    v = getattr(cfg, name)
+    if isinstance(v, float):
+        return np.full(m, v)
+    if len(v) == m:
+        return np.array(v, dtype=float)
+    if cfg.task == 2 and len(v) == 2:
+        return np.array([v[0]] * n_p + [v[1]] * 3, dtype=float)
+    allowed = f"1 or {m}" + (" or 2 (passive, attitude)" if cfg.task == 2 else "")
+    raise ControllerError(f"{name} has {len(v)} values; allowed: {allowed} (one per controlled variable)")
+
+
+class SwingFailureController:
+    """TSMC / AFTSMC / computed-torque PD controller of a free-floating arm with passive joints.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+
+    Attributes
+    ----------
+    n : int
+        Number of arm joints.
+    m : int
+        Number of controlled variables (task 1: n_p; task 2: n_p + 3).
+    partition : Partition
+        Passive/active index sets.
+    nominal : NominalModel
+        The controller's own model (private MjData).
+    kp, kd : ndarray (m,) or None
+        Baseline PD gains (baseline mode only).
+
+    Raises
+    ------
+    ControllerError
+        On a configuration the nominal model cannot run (message names the field).
+    """
+
+    def __init__(self, config: ControllerConfig):
+        if not isinstance(config, ControllerConfig):
+            raise ControllerError(f"config must be a ControllerConfig (got {type(config).__name__})")
+        cfg = self.config = config
+        self.nominal = NominalModel(cfg.model_file)
+        n = self.n = self.nominal.n
+        if len(cfg.free_swinging) != n:
+            raise ControllerError(
+                f"free_swinging has {len(cfg.free_swinging)} values; the model has {n} joints")
+        part = self.partition = Partition.from_mask(cfg.free_swinging)
+        n_p, n_a = part.n_p, part.n_a
+        self.task = cfg.task
+        self.mode = cfg.mode
+        m = self.m = n_p if cfg.task == 1 else n_p + 3
+        if m > n_a:
+            raise ControllerError(
+                f"free_swinging leaves {n_a} active joints for {m} controlled variables; "
+                f"allowed: at most {n_a} controlled variables (task {cfg.task})")
+        # targets of the passive joints
+        if cfg.target is None:
+            self._target_fixed = None
+        elif len(cfg.target) == n:
+            self._target_fixed = np.array(cfg.target, dtype=float)[part.passive]
+        elif len(cfg.target) == n_p:
+            self._target_fixed = np.array(cfg.target, dtype=float)
+        else:
+            raise ControllerError(
+                f"target has {len(cfg.target)} values; allowed: {n} (one per joint) or {n_p} (one per passive joint)")
+        # per-channel parameters
+        self.alpha = _per_channel(cfg, "alpha", m, n_p)
+        self.k = _per_channel(cfg, "k", m, n_p)
+        self.eta = _per_channel(cfg, "eta", m, n_p)
+        self.b = _per_channel(cfg, "b", m, n_p)
+        tm = cfg.tau_max
+        if isinstance(tm, float):
+            tau_max = np.full(n, tm)
+        elif len(tm) == n:
+            tau_max = np.array(tm, dtype=float)
+        else:
+            raise ControllerError(f"tau_max has {len(tm)} values; allowed: 1 or {n} (one per joint)")
+        self._tau_max_a = tau_max[part.active].copy()
+        self._r = cfg.P / cfg.Q
+        self._dt = cfg.control_step
+        self._alpha_r = self.alpha * self._r
+        self._half_pi_over_b = 0.5 * np.pi / self.b
+        self._sd_a = 1.0 if cfg.sd_filter_steps == 0 else 1.0 - math.exp(-1.0 / cfg.sd_filter_steps)
+        self._lam2_max = cfg.lambda_max ** 2
+        self._sig0_2 = cfg.sigma_0 ** 2
+        self.fuzzy = None
+        if cfg.mode == "AFTSMC":
+            d_range = _per_channel(cfg, "d_range", m, n_p)
+            tmax = 2.0 * d_range if cfg.theta_max is None else _per_channel(cfg, "theta_max", m, n_p)
+            self.fuzzy = FuzzyEstimator(
+                m, _per_channel(cfg, "s_range", m, n_p), _per_channel(cfg, "sd_range", m, n_p),
+                d_range, _per_channel(cfg, "gamma", m, n_p), tmax, cfg.control_step, cfg.theta_init)
+        else:  # still validate the lengths
+            for name in ("gamma", "s_range", "sd_range", "d_range"):
+                _per_channel(cfg, name, m, n_p)
+        self.kp = self.kd = None
+        if cfg.mode == "baseline":
+            from .baseline import lqr_pd_gains
+            kp, kd = lqr_pd_gains(cfg.lqr_q[0], cfg.lqr_q[1], cfg.lqr_r)
+            self.kp = np.full(m, kp)
+            self.kd = np.full(m, kd)
+        self._coupling = Coupling(self.nominal, part)
+        self._alloc()
+        self.reset()
+
+    # ---------------------------------------------------------------- buffers
+    def _alloc(self):
+        n, m, part = self.n, self.m, self.partition
+        n_p, n_a = part.n_p, part.n_a
+        self._meas = np.empty(2 * n + 10)
+        self._prow = 6 + np.arange(n_p)
+        self._q_p = np.empty(n_p)
+        self._y = np.empty(m)
+        self._yd = np.empty(m)
+        self._y_ref = np.zeros(m)
+        self._yd_ref = np.zeros(m)
+        self._ydd_ref = np.zeros(m)
+        self._e = np.empty(m)
+        self._ed = np.empty(m)
+        self._s = np.zeros(m)
+        self._s_prev = np.zeros(m)
+        self._sd = np.zeros(m)
+        self._d_hat = np.zeros(m)
+        self._tmp_m = np.empty(m)
+        self._tmp_m2 = np.empty(m)
+        self._ydd_cmd = np.empty(m)
+        self._A = np.empty((m, n_a))
+        self._bvec = np.empty(m)
+        self._AAt = np.empty((m, m))
+        self._r_m = np.empty(m)
+        self._z = np.empty(n_a)
+        self._thdd = np.empty(n_a)
+        self._nud_u = np.empty(part.n_u)
+        self._tau_a = np.empty(n_a)
+        self._tau = np.zeros(n)
+        self._G = np.empty((3, 3))
+        self._h = np.empty(3)
+        self._att_y = np.empty(3)
+        self._att_yd = np.empty(3)
+        self._unit = np.array([1.0, 0.0, 0.0, 0.0])
+        self._qb = np.empty(4)
+        self._diag = np.arange(m) * (m + 1)
+
+    def reset(self):
+        """Back to the state before the first step (references unlatched, fuzzy re-initialised)."""
+        self._started = False
+        self._t0 = 0.0
+        self._q_b0 = self._unit.copy()
+        self._y0_p = np.zeros(self.partition.n_p)
+        self._target_p = None if self._target_fixed is None else self._target_fixed.copy()
+        self._s[...] = 0.0
+        self._s_prev[...] = 0.0
+        self._sd[...] = 0.0
+        self._d_hat[...] = 0.0
+        self._e[...] = 0.0
+        self._ed[...] = 0.0
+        self._tau[...] = 0.0
+        self._saturated = 0
+        self._sigma_min = 0.0
+        self._lambda = 0.0
+        self._steps = 0
+        if self.fuzzy is not None:
+            self.fuzzy.reset()
+
+    def set_target(self, target):
+        """Change the passive-joint targets (rad; n values or n_p values) between steps.
+
+        In task 2 the quintic is re-planned from the current reference point is NOT done: the new
+        target applies to the running quintic (tunable parameter semantics)."""
+        tgt = np.asarray(target, dtype=float).ravel()
+        if tgt.size == self.n:
+            tgt = tgt[self.partition.passive]
+        elif tgt.size != self.partition.n_p:
+            raise ControllerError(
+                f"target has {tgt.size} values; allowed: {self.n} or {self.partition.n_p}")
+        if not np.all(np.isfinite(tgt)):
+            raise ControllerError("target has a non-finite value; allowed: finite angles in rad")
+        self._target_fixed = tgt.copy()
+        self._target_p = tgt.copy()
+
+    # ------------------------------------------------------------------ step
+    def _read(self, t, q, qd, base_quat, base_omega, base_vel):
+        n = self.n
+        buf = self._meas
+        try:
+            buf[:n] = q
+            buf[n:2 * n] = qd
+            buf[2 * n:2 * n + 4] = base_quat
+            buf[2 * n + 4:2 * n + 7] = base_omega
+            buf[2 * n + 7:] = base_vel
+        except (ValueError, TypeError):
+            for name, v, k in (("q", q, n), ("qd", qd, n), ("base_quat", base_quat, 4),
+                               ("base_omega", base_omega, 3), ("base_vel", base_vel, 3)):
+                if np.size(v) != k:
+                    raise ControllerError(f"measurement {name} has {np.size(v)} values; allowed: {k}") from None
+            raise ControllerError("measurements must be numeric arrays") from None
+        if not (math.isfinite(t) and np.isfinite(buf).all()):
+            if not math.isfinite(t):
+                raise ControllerError("measurement t has a non-finite value")
+            for name, lo, hi in (("q", 0, n), ("qd", n, 2 * n), ("base_quat", 2 * n, 2 * n + 4),
+                                 ("base_omega", 2 * n + 4, 2 * n + 7), ("base_vel", 2 * n + 7, 2 * n + 10)):
+                if not np.isfinite(buf[lo:hi]).all():
+                    raise ControllerError(f"measurement {name} has a non-finite value")
+        qb = self._qb
+        qb[:] = buf[2 * n:2 * n + 4]
+        nrm = math.sqrt(qb[0] * qb[0] + qb[1] * qb[1] + qb[2] * qb[2] + qb[3] * qb[3])
+        if not nrm > 1e-12:
+            raise ControllerError("measurement base_quat has zero norm")
+        qb /= nrm
+
+    def step(self, t, q, qd, base_quat, base_omega, base_vel):
+        """One control step.
+
+        Parameters
+        ----------
+        t : float
+            Time of the measurement, s.
+        q, qd : array_like, shape (n,)
+            Joint angles, rad, and rates, rad/s.
+        base_quat : array_like, shape (4,)
+            Base attitude, scalar first.
+        base_omega : array_like, shape (3,)
+            Base angular velocity, base body frame, rad/s.
+        base_vel : array_like, shape (3,)
+            Base linear velocity, inertial frame, m/s.
+
+        Returns
+        -------
+        tau : ndarray, shape (n,)
+            Commanded torques, N.m (0 at passive joints), a fresh array.
+
+        Raises
+        ------
+        ControllerError
+            ``"measurement <name> has a non-finite value"`` (or a wrong size).
+        """
+        t = float(t)
+        self._read(t, q, qd, base_quat, base_omega, base_vel)
+        n, part, cfg = self.n, self.partition, self.config
+        buf = self._meas
+        qv = buf[:n]
+        qdv = buf[n:2 * n]
+        omega = buf[2 * n + 4:2 * n + 7]
+        np.take(qv, part.passive, out=self._q_p)
+        if not self._started:
+            self._started = True
+            self._t0 = t
+            self._q_b0 = self._qb.copy()
+            self._y0_p = self._q_p.copy()
+            if self._target_p is None:
+                self._target_p = self._q_p.copy()
+        # 1-2. nominal dynamics and coupling
+        nom = self.nominal
+        nom.set_state(qv, qdv, self._qb, omega, buf[2 * n + 7:])
+        nom.compute()
+        cp = self._coupling
+        cp.compute()
+        Jc, gc = cp.Jc, cp.gc
+        # 3. controlled variables, A and b
+        n_p = part.n_p
+        y, ydot, A, bvec = self._y, self._yd, self._A, self._bvec
+        y[:n_p] = self._q_p
+        np.take(qdv, part.passive, out=ydot[:n_p])
+        A[:n_p] = Jc[6:6 + n_p]
+        bvec[:n_p] = gc[6:6 + n_p]
+        if self.task == 2:
+            G, h = self._G, self._h
+            _attitude_into(self._q_b0, self._qb, omega, self._att_y, self._att_yd, G, h)
+            y[n_p:] = self._att_y
+            ydot[n_p:] = self._att_yd
+            np.dot(G, Jc[3:6], out=A[n_p:])
+            np.dot(G, gc[3:6], out=bvec[n_p:])
+            bvec[n_p:] += h
+        # reference
+        yr, ydr, yddr = self._y_ref, self._yd_ref, self._ydd_ref
+        if self.task == 1:
+            yr[:n_p] = self._target_p
+        else:
+            T = cfg.move_time
+            p, dp, ddp = quintic_profile((t - self._t0) / T)
+            dy = self._target_p - self._y0_p
+            yr[:n_p] = self._y0_p + p * dy
+            ydr[:n_p] = (dp / T) * dy
+            yddr[:n_p] = (ddp / (T * T)) * dy
+        # errors and sliding variable
+        e, ed, s = self._e, self._ed, self._s
+        np.subtract(y, yr, out=e)
+        np.subtract(ydot, ydr, out=ed)
+        ae = self._tmp_m
+        np.abs(e, out=ae)
+        np.power(ae, self._r, out=self._tmp_m2)               # |e|^(P/Q)
+        np.copysign(self._tmp_m2, e, out=self._tmp_m2)        # sig(e)^(P/Q)
+        np.multiply(self.alpha, self._tmp_m2, out=s)
+        s += ed
+        # s_dot estimate (backward difference, first-order low pass)
+        if self._steps > 0:
+            sd = self._sd
+            np.subtract(s, self._s_prev, out=self._tmp_m2)
+            self._tmp_m2 *= 1.0 / self._dt
+            self._tmp_m2 -= sd
+            self._tmp_m2 *= self._sd_a
+            sd += self._tmp_m2
+        self._s_prev[:] = s
+        # 4. commanded controlled acceleration
+        ydd = self._ydd_cmd
+        if self.mode == "baseline":
+            np.multiply(self.kp, e, out=ydd)
+            np.multiply(self.kd, ed, out=self._tmp_m2)
+            ydd += self._tmp_m2
+            np.subtract(yddr, ydd, out=ydd)
+        else:
+            np.maximum(ae, cfg.e_min, out=ae)
+            np.power(ae, self._r - 1.0, out=ae)
+            ae *= self._alpha_r
+            ae *= ed                                           # equivalent term
+            np.subtract(yddr, ae, out=ydd)
+            sat = self._tmp_m2
+            np.multiply(s, 1.0 / self.b, out=sat)
+            np.minimum(sat, 1.0, out=sat)
+            np.maximum(sat, -1.0, out=sat)
+            sat *= 0.5 * np.pi
+            np.sin(sat, out=sat)
+            sat *= self.eta
+            ydd -= sat
+            np.multiply(self.k, s, out=sat)
+            ydd -= sat
+            if self.fuzzy is not None:
+                dh = self.fuzzy.estimate(s, self._sd)
+                self._d_hat[:] = dh
+                ydd -= dh
+        # 5. damped pseudo-inverse with null-space damping
+        thdd, z = self._thdd, self._z
+        np.take(qdv, part.active, out=z)
+        z *= -cfg.K_n
+        AAt = self._AAt
+        np.dot(A, A.T, out=AAt)
+        ev = lapack.dsyevd(AAt, compute_v=0)[0]
+        lam_min = float(ev[0]) if ev[0] > 0.0 else 0.0
+        self._sigma_min = sig = math.sqrt(lam_min)
+        r = self._r_m
+        np.dot(A, z, out=r)
+        np.subtract(ydd, r, out=r)
+        r -= bvec
+        lam2 = 0.0
+        if sig < cfg.sigma_0:
+            lam2 = self._lam2_max * (1.0 - lam_min / self._sig0_2)
+            AAt.flat[self._diag] += lam2
+        self._lambda = math.sqrt(lam2)
+        _, x, info = lapack.dposv(AAt, r)
+        if info != 0:   # exactly singular and undamped (lambda_max = 0): least squares
+            x = np.linalg.lstsq(AAt, r, rcond=None)[0]
+        np.dot(A.T, x, out=thdd)
+        thdd += z
+        # 6. torques
+        nud = cp.unactuated_acc(thdd, out=self._nud_u)
+        tau_a = cp.torque(thdd, nud, out=self._tau_a)
+        tmax = self._tau_max_a
+        np.abs(tau_a, out=self._z)
+        self._saturated = int(np.count_nonzero(self._z > tmax))
+        if self._saturated:
+            np.minimum(tau_a, tmax, out=tau_a)
+            np.maximum(tau_a, -tmax, out=tau_a)
+        self._tau[part.active] = tau_a
+        # adaptation (forward Euler over the coming control step)
+        if self.fuzzy is not None:
+            self.fuzzy.adapt(s)
+        self._steps += 1
+        return self._tau.copy()
+
+    # --------------------------------------------------------------- outputs
+    def outputs(self) -> dict:
+        """Signals of the last step (copies; zeros and sigma_min = 0 before the first step).
+
+        Returns
+        -------
+        dict
+            ``tau`` (n,) N.m; ``s`` (m,) sliding variables; ``sd`` (m,) their filtered rates;
+            ``d_hat`` (m,) fuzzy estimates (0 unless AFTSMC); ``e`` (m,) errors y - y_d;
+            ``e_dot`` (m,) error rates; ``saturated`` int, clipped torque components;
+            ``sigma_min`` float, sigma_min(A); ``damping`` float, lambda of the pseudo-inverse.
+        """
+        return {
+            "tau": self._tau.copy(),
+            "s": self._s.copy(),
+            "sd": self._sd.copy(),
+            "d_hat": self._d_hat.copy(),
+            "e": self._e.copy(),
+            "e_dot": self._ed.copy(),
+            "saturated": self._saturated,
+            "sigma_min": self._sigma_min,
+            "damping": self._lambda,
+        }
+
+    @property
+    def started(self) -> bool:
+        """True once the first step latched the references."""
+        return self._started
+
+    @property
+    def q_b0(self) -> np.ndarray:
+        """Latched reference attitude (4,), a copy."""
+        return self._q_b0.copy()
+
+    def reference(self, t):
+        """Passive-joint reference (y_d, y_d_dot, y_d_ddot), each (n_p,), at time t (after the
+        first step)."""
+        n_p = self.partition.n_p
+        tgt = self._target_p if self._target_p is not None else np.zeros(n_p)
+        if self.task == 1:
+            return tgt.copy(), np.zeros(n_p), np.zeros(n_p)
+        T = self.config.move_time
+        p, dp, ddp = quintic_profile((float(t) - self._t0) / T)
+        dy = tgt - self._y0_p
+        return self._y0_p + p * dy, dp / T * dy, ddp / (T * T) * dy

@@ -1,0 +1,193 @@
+"""Controller public API, configuration validation and the bad-input catalogue."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
+
+Q0 = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
+FS1 = (False, False, False, True, False, True, False)      # joints 4 and 6 passive
+FS2 = (False, False, False, False, True, False, False)     # joint 5 passive
+TGT = tuple(Q0 + np.radians(20.0) * np.array(FS1))
+REST = (np.zeros(7), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3))
+
+
+def make(**kw):
+    base = dict(mode="TSMC", task=1, free_swinging=FS1, target=TGT)
+    base.update(kw)
+    return SwingFailureController(ControllerConfig(**base))
+
+
+def step_rest(ctrl, t=0.0, q=Q0):
+    qd, quat, w, v = REST
+    return ctrl.step(t, q, qd, quat, w, v)
+
+
+def test_public_names():
+    import controller_fmu
+    for name in ("SwingFailureController", "ControllerConfig", "ControllerError"):
+        assert name in controller_fmu.__all__
+    assert issubclass(ControllerError, ValueError)
+
+
+@pytest.mark.parametrize("mode,code", [("TSMC", 0), ("AFTSMC", 1), ("baseline", 2)])
+def test_mode_codes(mode, code):
+    assert ControllerConfig(mode=code, free_swinging=FS1).mode == mode
+    assert ControllerConfig(mode=mode.lower(), free_swinging=FS1).mode_code == code
+
+
+def test_m_and_outputs_shapes():
+    c1 = make()
+    assert c1.m == 2
+    c2 = make(task=2, free_swinging=FS2)
+    assert c2.m == 4
+    for c in (c1, c2):
+        out = c.outputs()
+        assert out["saturated"] == 0 and out["tau"].shape == (7,)
+        tau = step_rest(c)
+        out = c.outputs()
+        assert tau.shape == (7,)
+        for key in ("s", "sd", "d_hat", "e"):
+            assert out[key].shape == (c.m,)
+        assert isinstance(out["saturated"], int)
+        assert math.isfinite(out["sigma_min"]) and out["sigma_min"] > 0
+        # zero torque at the passive joints
+        assert np.all(tau[np.array(c.config.free_swinging)] == 0.0)
+        assert np.all(np.isfinite(tau))
+
+
+def test_first_step_latches_and_reset():
+    c = make(task=2, free_swinging=FS2, mode="AFTSMC")
+    quat = np.array([math.cos(0.2), math.sin(0.2), 0.0, 0.0])
+    c.step(0.5, Q0, np.zeros(7), quat, np.zeros(3), np.zeros(3))
+    assert np.allclose(c.q_b0, quat)
+    out = c.outputs()
+    assert np.allclose(out["e"], 0.0, atol=1e-14)   # quintic starts at the measured angle, attitude at q_b0
+    c.reset()
+    assert not c.started
+    assert np.all(c.outputs()["tau"] == 0)
+
+
+def test_returned_arrays_are_copies():
+    c = make()
+    tau = step_rest(c)
+    out = c.outputs()
+    tau[:] = 1e9
+    out["s"][:] = 1e9
+    assert np.all(c.outputs()["tau"] != 1e9)
+    assert np.all(c.outputs()["s"] != 1e9)
+
+
+def test_tau_max_clip_counted():
+    c = make(tau_max=100.0)
+    tau = step_rest(c)
+    assert np.max(np.abs(tau)) <= 100.0 + 1e-12
+    assert c.outputs()["saturated"] >= 1
+    big = make(tau_max=1e9)
+    step_rest(big)
+    assert big.outputs()["saturated"] == 0
+
+
+def test_target_lengths_equivalent():
+    a = make(target=TGT)
+    b = make(target=(TGT[3], TGT[5]))
+    assert np.array_equal(step_rest(a), step_rest(b))
+
+
+def test_target_none_holds_start():
+    c = make(target=None)
+    step_rest(c)
+    assert np.allclose(c.outputs()["e"], 0.0)
+
+
+@pytest.mark.parametrize("kw,field", [
+    (dict(mode="LQG"), "mode"),
+    (dict(mode=7), "mode"),
+    (dict(task=3), "task"),
+    (dict(task="1"), "task"),
+    (dict(free_swinging=(False,) * 7), "free_swinging"),
+    (dict(free_swinging=None), "free_swinging"),
+    (dict(eta=0.0), "eta"),
+    (dict(eta=-1.5), "eta"),
+    (dict(eta=(1.5, -0.1)), "eta"),
+    (dict(k=0.0), "k"),
+    (dict(alpha=-0.1), "alpha"),
+    (dict(b=0.0), "b"),
+    (dict(gamma=0.0), "gamma"),
+    (dict(control_step=0.0), "control_step"),
+    (dict(control_step=float("nan")), "control_step"),
+    (dict(P=5, Q=3), "P"),
+    (dict(P=5, Q=5), "P"),
+    (dict(P=2, Q=5), "P"),
+    (dict(P=3, Q=6), "Q"),
+    (dict(P=1.5, Q=5), "P"),
+    (dict(target=(0.0, float("nan"))), "target"),
+    (dict(target=(0.0, float("inf"), 0, 0, 0, 0, 0)), "target"),
+    (dict(K_n=-1.0), "K_n"),
+    (dict(theta_init="random"), "theta_init"),
+    (dict(tau_max=0.0), "tau_max"),
+    (dict(e_min=0.0), "e_min"),
+    (dict(move_time=0.0), "move_time"),
+])
+def test_bad_config(kw, field):
+    with pytest.raises(ControllerError) as exc:
+        make(**kw)
+    msg = str(exc.value)
+    assert field in msg and "\n" not in msg
+
+
+@pytest.mark.parametrize("kw,field", [
+    (dict(free_swinging=(True, False)), "free_swinging"),                     # model has 7 joints
+    (dict(free_swinging=(False,) * 8 + (True,)), "free_swinging"),
+    (dict(free_swinging=(True, True, True, True, False, False, False)), "free_swinging"),  # task1: 4 > 3
+    (dict(task=2, free_swinging=(True, True, False, True, False, False, False)), "free_swinging"),  # 6 > 4
+    (dict(eta=(1.0, 2.0, 3.0)), "eta"),
+    (dict(target=(0.1, 0.2, 0.3)), "target"),
+    (dict(tau_max=(1.0, 2.0)), "tau_max"),
+    (dict(model_file="/nonexistent/arm.xml"), "model_file"),
+])
+def test_bad_config_against_model(kw, field):
+    with pytest.raises(ControllerError) as exc:
+        make(**kw)
+    assert field in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_task2_eta_pair_expands():
+    c = make(task=2, free_swinging=FS2, eta=(1.0, 0.05))
+    assert np.allclose(c.eta, [1.0, 0.05, 0.05, 0.05])
+
+
+@pytest.mark.parametrize("name,idx", [("q", 0), ("qd", 1), ("base_quat", 2), ("base_omega", 3), ("base_vel", 4)])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_measurement(name, idx, bad):
+    c = make(mode="AFTSMC")
+    args = [Q0.copy(), np.zeros(7), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3)]
+    args[idx] = args[idx].copy()
+    args[idx][0] = bad
+    with pytest.raises(ControllerError, match=f"measurement {name} has a non-finite value"):
+        c.step(0.0, *args)
+
+
+def test_wrong_measurement_size():
+    c = make()
+    with pytest.raises(ControllerError, match="measurement q"):
+        c.step(0.0, Q0[:3], np.zeros(7), [1, 0, 0, 0], np.zeros(3), np.zeros(3))
+
+
+def test_nominal_model_is_plant_copy():
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    assert (root / "controller_fmu/models/ssrms7.xml").read_bytes() == \
+        (root / "plant/models/ssrms7.xml").read_bytes()
+
+
+def test_controller_never_imports_plant():
+    import sys
+    import subprocess
+    code = ("import sys, controller_fmu, controller_fmu.baseline, controller_fmu.coupling; "
+            "sys.exit(1 if any(m == 'plant' or m.startswith('plant.') for m in sys.modules) else 0)")
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    assert subprocess.run([sys.executable, "-c", code], cwd=root).returncode == 0
