@@ -1,0 +1,407 @@
+"""FMU entry module of the plant FMU ``FreeFloatingManipulator`` (pythonfmu 0.7.0, FMI 2.0 CS).
+
+A thin adapter: it maps FMI variables onto one :class:`plant.FreeFloatingPlant` and nothing else.
+The physics lives in the ``plant`` package, which the FMU bundles in ``resources/plant/`` so the
+FMU runs outside this repository. The module name is unique (``freeswing_plant``) because every
+pythonfmu FMU in a process shares one interpreter and one ``sys.modules``.
+
+Interface (architecture.md section 3). The variable count is fixed when the FMU is built, for the
+default model (``N_JOINTS`` = 7 arm joints, ``N_BODIES`` = 8 bodies incl. the base); a
+``model_file`` with another joint or body count is rejected at exitInitializationMode.
+
+Life cycle
+----------
+* parameters are collected until ``exitInitializationMode``; there the plant object is created
+  (the only place a bad parameter or a missing model file can be reported: it is logged with
+  status Error and the call fails; pythonfmu 0.7.0 turns any Python exception into ``fmi2Fatal``,
+  there is no way for Python code to return ``fmi2Error``);
+* ``doStep(t, h)`` advances the plant by h = N * ``step_size`` with the torque inputs held
+  (zero-order hold). Non-finite inputs, a step size that is not a whole number of internal
+  steps, a time that does not match the plant clock, or any numerical trouble are logged and
+  returned as ``fmi2Discard`` (``do_step`` returns False), never raised. After a Discard caused
+  by a non-finite state the instance stays failed (every further step is discarded).
+* get/set FMU state captures the whole state (plant time, step counter, qpos, qvel, last
+  applied torque, every variable value), so a master can roll back.
+
+This module is imported by pythonfmu inside the FMU; it is not part of the ``plant`` public API.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import traceback
+
+import numpy as np
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from plant import DEFAULT_Q0, FreeFloatingPlant, PlantConfig, describe_model
+
+__all__ = ["FreeFloatingManipulator", "N_JOINTS", "N_BODIES", "MODEL_NAME", "variables",
+           "model_info"]
+
+MODEL_NAME = "FreeFloatingManipulator"
+#: arm joints of the default model (the FMU's variable count is fixed at build time)
+N_JOINTS = 7
+#: bodies incl. the base (not the world) of the default model
+N_BODIES = 8
+_INF = math.inf
+
+# ----------------------------------------------------------------------------- variable table
+# One row per base name: (name, type, size, causality, variability, unit, min, max, start, text)
+# size: "n" (joints), "b" (bodies), an int, or None (scalar). start: scalar or per-element tuple.
+_N, _B = N_JOINTS, N_BODIES
+_TABLE = (
+    ("model_file", "String", None, "parameter", "fixed", None, None, None, "",
+     "MJCF model file of the truth model; empty = the bundled ssrms7.xml (plant/models). "
+     "Absolute, or relative to the host's working directory"),
+    ("free_swinging", "Boolean", "n", "parameter", "fixed", None, None, None, False,
+     "joint has failed free-swinging (from failure_time on its torque input is ignored)"),
+    ("failure_time", "Real", "n", "parameter", "fixed", "s", 0.0, _INF, 0.0,
+     "time at which the joint fails (0 = from the start); used only where free_swinging"),
+    ("passive_damping", "Real", "n", "parameter", "fixed", "N.m.s/rad", 0.0, _INF, 0.0,
+     "viscous friction left in a failed joint: its torque is -passive_damping*qd"),
+    ("link_mass_scale", "Real", "b", "parameter", "fixed", "1", 1e-6, _INF, 1.0,
+     "truth/nominal mass of body j (j = 1 is the base, then link1..link7)"),
+    ("link_inertia_scale", "Real", "b", "parameter", "fixed", "1", 1e-6, _INF, 1.0,
+     "truth/nominal principal inertia of body j (j = 1 is the base, then link1..link7)"),
+    ("dist_amplitude", "Real", "n", "parameter", "fixed", "N.m", -_INF, _INF, 0.0,
+     "amplitude of the built-in sinusoidal joint-torque disturbance (active joints)"),
+    ("dist_frequency", "Real", "n", "parameter", "fixed", "Hz", 0.0, _INF, 0.0,
+     "frequency of the built-in joint-torque disturbance"),
+    ("dist_phase", "Real", "n", "parameter", "fixed", "rad", -_INF, _INF, 0.0,
+     "phase of the built-in joint-torque disturbance"),
+    ("dist_bias", "Real", "n", "parameter", "fixed", "N.m", -_INF, _INF, 0.0,
+     "constant part of the built-in joint-torque disturbance (active joints)"),
+    ("q0", "Real", "n", "parameter", "fixed", "rad", -_INF, _INF, tuple(DEFAULT_Q0),
+     "initial joint angle"),
+    ("qd0", "Real", "n", "parameter", "fixed", "rad/s", -_INF, _INF, 0.0, "initial joint rate"),
+    ("step_size", "Real", None, "parameter", "fixed", "s", 1e-7, 1.0, 1e-3,
+     "internal RK4 step; every communication step must be a whole number of them"),
+    ("tau", "Real", "n", "input", "continuous", "N.m", -_INF, _INF, 0.0,
+     "commanded joint torque, held over the communication step (ignored by a failed joint)"),
+    ("tau_ext", "Real", "n", "input", "continuous", "N.m", -_INF, _INF, 0.0,
+     "extra external joint-torque disturbance on active joints (any waveform, e.g. from another FMU)"),
+    ("q", "Real", "n", "output", "continuous", "rad", None, None, None, "joint angle"),
+    ("qd", "Real", "n", "output", "continuous", "rad/s", None, None, None, "joint rate"),
+    ("base_pos", "Real", 3, "output", "continuous", "m", None, None, None,
+     "base origin position, inertial frame"),
+    ("base_vel", "Real", 3, "output", "continuous", "m/s", None, None, None,
+     "base origin velocity, inertial frame"),
+    ("base_quat", "Real", 4, "output", "continuous", "1", -1.0, 1.0, None,
+     "base attitude quaternion, scalar first (w, x, y, z), base to inertial"),
+    ("base_omega", "Real", 3, "output", "continuous", "rad/s", None, None, None,
+     "base angular velocity, base body frame"),
+    ("base_att_err", "Real", 3, "output", "continuous", "rad", None, None, None,
+     "base attitude rotation vector relative to the initial attitude (of q_b0^-1 * q_b)"),
+    ("eef_pos", "Real", 3, "output", "continuous", "m", None, None, None,
+     "end-effector position, inertial frame"),
+    ("tau_applied", "Real", "n", "output", "continuous", "N.m", None, None, None,
+     "torque applied during the last internal step (0 - damping at failed joints, disturbance "
+     "included); at t = 0 the torque a zero command would give"),
+    ("momentum_lin", "Real", 3, "output", "continuous", "kg.m/s", None, None, None,
+     "total linear momentum of the system, inertial frame"),
+    ("momentum_ang", "Real", 3, "output", "continuous", "kg.m2/s", None, None, None,
+     "total angular momentum about the initial system centre of mass, inertial frame"),
+)
+#: output base name -> parameters its initial value depends on (InitialUnknowns): a base name
+#: means every element, "name[i]" the element of the same index as the output.
+#: Outputs have no direct feedthrough from the inputs (dependencies="" in Outputs).
+_SHAPE = ("model_file", "link_mass_scale", "link_inertia_scale", "q0", "qd0")
+_INITIAL_DEPENDS = {
+    "q": ("q0[i]",), "qd": ("qd0[i]",),
+    "base_pos": _SHAPE, "base_vel": _SHAPE, "base_quat": _SHAPE, "base_omega": _SHAPE,
+    "base_att_err": (), "eef_pos": _SHAPE,
+    "tau_applied": ("free_swinging[i]", "failure_time[i]", "passive_damping[i]", "qd0[i]",
+                    "dist_amplitude[i]", "dist_frequency[i]", "dist_phase[i]", "dist_bias[i]"),
+    "momentum_lin": _SHAPE, "momentum_ang": _SHAPE,
+}
+
+
+def _size(size) -> int | None:
+    return {"n": _N, "b": _B}.get(size, size)
+
+
+def variables() -> list[dict]:
+    """The FMU's scalar variables in value-reference order (pure data, for the build patcher).
+
+    Returns
+    -------
+    list of dict
+        Keys: ``name`` (``q[1]`` style), ``base``, ``index`` (0-based element, None for a
+        scalar), ``type``, ``causality``, ``variability``, ``initial``, ``unit``, ``min``,
+        ``max``, ``start``, ``description``, ``vr``, and for outputs ``initial_depends``
+        (variable names, or base names meaning every element) and ``output_depends`` (the
+        same; empty: no direct feedthrough). Start values are the ``PlantConfig`` defaults.
+    """
+    out = []
+    for (name, typ, size, caus, var, unit, lo, hi, start, text) in _TABLE:
+        k = _size(size)
+        for i in (range(k) if k is not None else [None]):
+            st = start[i] if isinstance(start, tuple) else start
+            row = dict(name=name if i is None else f"{name}[{i + 1}]", base=name, index=i,
+                       type=typ, causality=caus, variability=var,
+                       initial={"parameter": "exact", "output": "calculated"}.get(caus),
+                       unit=unit, min=lo, max=hi, start=st,
+                       description=text if i is None else f"{text} ({_element(name, i)})",
+                       vr=len(out))
+            if caus == "output":
+                row["initial_depends"] = tuple(
+                    d.replace("[i]", f"[{i + 1}]") for d in _INITIAL_DEPENDS[name])
+                row["output_depends"] = ()
+            out.append(row)
+    return out
+
+
+def _element(name: str, i: int) -> str:
+    if name in ("link_mass_scale", "link_inertia_scale"):
+        return "base" if i == 0 else f"link {i}"
+    if name == "base_quat":
+        return "wxyz"[i]
+    if name in ("base_pos", "base_vel", "base_omega", "base_att_err", "eef_pos",
+                "momentum_lin", "momentum_ang"):
+        return "xyz"[i]
+    return f"joint {i + 1}"
+
+
+def model_info() -> dict:
+    """Model-level metadata for the modelDescription (pure data)."""
+    return dict(
+        modelName=MODEL_NAME,
+        description=("Free-floating space manipulator (SSRMS-type 7-DOF arm on a 1000 kg "
+                     "spacecraft base) on MuJoCo, RK4; free-swinging joint failures, truth-model "
+                     "mass/inertia scaling and joint-torque disturbances"),
+        canHandleVariableCommunicationStepSize=True,   # any whole multiple of step_size
+        canGetAndSetFMUstate=True,
+        canSerializeFMUstate=False,
+        default_experiment=dict(startTime=0.0, stopTime=2.0, stepSize=1e-3),
+        n_joints=N_JOINTS, n_bodies=N_BODIES,
+    )
+
+
+_KINDS = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_CAUS = {c.name: c for c in Fmi2Causality}
+_VARI = {v.name: v for v in Fmi2Variability}
+_INIT = {i.name: i for i in Fmi2Initial}
+_OUTPUT_NAMES = ("q", "qd", "base_pos", "base_vel", "base_quat", "base_omega", "base_att_err",
+                 "eef_pos", "tau_applied", "momentum_lin", "momentum_ang")
+
+
+class _InitError(RuntimeError):
+    """Raised out of exitInitializationMode after the reason was logged (pythonfmu -> Fatal)."""
+
+
+class FreeFloatingManipulator(Fmi2Slave):
+    """FMI 2.0 co-simulation slave around :class:`plant.FreeFloatingPlant`."""
+
+    author = "freeswing developers"
+    license = "MIT"
+    version = "0.1.0"
+    copyright = "Copyright (c) freeswing developers, MIT License"
+    description = model_info()["description"]
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.modelName = MODEL_NAME
+        _dedupe_sys_path(self.resources)
+        self._vars = variables()
+        nv = len(self._vars)
+        self._real = np.zeros(nv)            # every Real variable, indexed by value reference
+        self._other = [None] * nv            # Integer / Boolean / String values
+        self._is_real = np.zeros(nv, dtype=bool)
+        self._slices = {}
+        for row in self._vars:
+            vr = row["vr"]
+            sl = self._slices.setdefault(row["base"], [vr, vr + 1])
+            sl[1] = vr + 1
+            if row["type"] == "Real":
+                self._is_real[vr] = True
+                self._real[vr] = row["start"] if row["start"] is not None else 0.0
+            else:
+                self._other[vr] = row["start"]
+            self._register(row)
+        self._slices = {k: slice(a, b) for k, (a, b) in self._slices.items()}
+        self._plant = None
+        self._failed = None        # reason string once the instance is unusable
+        self._t_start = 0.0
+        self._step = 1e-3
+
+    # ------------------------------------------------------------------ registration
+    def _register(self, row: dict) -> None:
+        vr, typ = row["vr"], row["type"]
+        if typ == "Real":
+            getter = lambda vr=vr: float(self._real[vr])  # noqa: E731
+            setter = lambda v, vr=vr: self._real.__setitem__(vr, v)  # noqa: E731
+        else:
+            getter = lambda vr=vr: self._other[vr]  # noqa: E731
+            setter = lambda v, vr=vr: self._other.__setitem__(vr, v)  # noqa: E731
+        kw = dict(causality=_CAUS[row["causality"]], variability=_VARI[row["variability"]],
+                  description=row["description"], getter=getter, setter=setter)
+        if row["initial"] is not None:
+            kw["initial"] = _INIT[row["initial"]]
+        self.register_variable(_KINDS[typ](row["name"], **kw))
+
+    def _vec(self, base: str) -> np.ndarray:
+        return self._real[self._slices[base]]
+
+    def _list(self, base: str) -> list:
+        return self._other[self._slices[base]]
+
+    # ------------------------------------------------------------------ fast accessors
+    def get_real(self, vrs):
+        idx = np.asarray(vrs, dtype=np.intp)
+        if not self._is_real[idx].all():
+            raise TypeError(f"value references {list(vrs)} are not all of type Real")
+        return self._real[idx].tolist()
+
+    def set_real(self, vrs, values):
+        idx = np.asarray(vrs, dtype=np.intp)
+        if not self._is_real[idx].all():
+            raise TypeError(f"value references {list(vrs)} are not all of type Real")
+        self._real[idx] = values
+
+    # ------------------------------------------------------------------ life cycle
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t_start = float(start_time or 0.0)
+
+    def exit_initialization_mode(self):
+        try:
+            cfg = self._config()
+            info = describe_model(cfg.model_file)
+            if info.n_joints != N_JOINTS or len(info.body_names) != N_BODIES:
+                raise ValueError(
+                    f"model_file {cfg.model_file!r} has {info.n_joints} joints and "
+                    f"{len(info.body_names)} bodies; this FMU was built for {N_JOINTS} joints and "
+                    f"{N_BODIES} bodies (rebuild the FMU for that model)")
+            self._plant = FreeFloatingPlant(cfg)
+            self._step = float(cfg.step_size)
+            self._publish()
+            self._failed = None
+        except Exception as exc:  # noqa: BLE001 - every reason is logged, then the call fails
+            self._failed = f"invalid parameters: {_one_line(exc)}"
+            self.log(f"exitInitializationMode: {self._failed}", Fmi2Status.error)
+            raise _InitError(self._failed) from None
+
+    def _config(self) -> PlantConfig:
+        bad = _range_problem(self._vars, self._real, self._other)
+        if bad:
+            raise ValueError(bad)
+        mf = str(self._list("model_file")[0] or "")
+        return PlantConfig(
+            model_file=mf or None,
+            free_swinging=tuple(bool(x) for x in self._list("free_swinging")),
+            failure_time=tuple(self._vec("failure_time").tolist()),
+            passive_damping=tuple(self._vec("passive_damping").tolist()),
+            link_mass_scale=tuple(self._vec("link_mass_scale").tolist()),
+            link_inertia_scale=tuple(self._vec("link_inertia_scale").tolist()),
+            dist_amplitude=tuple(self._vec("dist_amplitude").tolist()),
+            dist_frequency=tuple(self._vec("dist_frequency").tolist()),
+            dist_phase=tuple(self._vec("dist_phase").tolist()),
+            dist_bias=tuple(self._vec("dist_bias").tolist()),
+            q0=tuple(self._vec("q0").tolist()),
+            qd0=tuple(self._vec("qd0").tolist()),
+            step_size=float(self._vec("step_size")[0]),
+        )
+
+    def _publish(self) -> bool:
+        """Copy the plant outputs into the output variables; False if any is not finite."""
+        out = self._plant.outputs()
+        ok = True
+        for name in _OUTPUT_NAMES:
+            v = np.asarray(out[name], dtype=float).ravel()
+            self._real[self._slices[name]] = v
+            ok = ok and bool(np.isfinite(v).all())
+        return ok
+
+    def do_step(self, current_time, step_size):
+        try:
+            return self._do_step(float(current_time), float(step_size))
+        except Exception as exc:  # noqa: BLE001 - numerical trouble: log + Discard, never raise
+            self.log(f"doStep at t={current_time!r}: {_one_line(exc)}\n{traceback.format_exc()}",
+                     Fmi2Status.discard)
+            return False
+
+    def _do_step(self, t: float, h: float) -> bool:
+        if self._plant is None or self._failed:
+            return self._discard(t, self._failed or "the FMU is not initialised "
+                                 "(exitInitializationMode did not succeed)")
+        tau, tau_ext = self._vec("tau"), self._vec("tau_ext")
+        if not (np.isfinite(tau).all() and np.isfinite(tau_ext).all()):
+            bad = [r["name"] for r in self._vars if r["base"] in ("tau", "tau_ext")
+                   and not math.isfinite(self._real[r["vr"]])]
+            return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
+        nsub = int(round(h / self._step))
+        if nsub < 1 or abs(nsub * self._step - h) > 1e-9 * max(h, self._step):
+            return self._discard(t, f"communication step {h!r} s is not a whole number of "
+                                 f"step_size = {self._step!r} s; the step was not taken")
+        t_plant = self._t_start + self._plant.t
+        if abs(t - t_plant) > 1e-6 * self._step + 1e-12 * abs(t):
+            return self._discard(t, f"communication point t={t!r} s does not match the plant "
+                                 f"time {t_plant!r} s; the step was not taken")
+        self._plant.do_step(tau.copy(), nsub * self._step, tau_ext=tau_ext.copy())
+        if not self._publish():
+            self._failed = (f"non-finite plant state after the step from t={t!r} s "
+                            "(numerical blow-up); the instance is unusable")
+            return self._discard(t, self._failed)
+        return True
+
+    def _discard(self, t: float, reason: str) -> bool:
+        self.log(f"doStep at t={t!r} s discarded: {reason}", Fmi2Status.discard)
+        return False
+
+    def terminate(self):
+        self._plant = None
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        return dict(plant=None if self._plant is None else copy.deepcopy(self._plant.get_state()),
+                    real=self._real.copy(), other=list(self._other), failed=self._failed,
+                    t_start=self._t_start)
+
+    def _set_fmu_state(self, state):
+        self._real[:] = state["real"]
+        self._other[:] = state["other"]
+        self._failed = state["failed"]
+        self._t_start = state["t_start"]
+        if state["plant"] is not None and self._plant is not None:
+            self._plant.set_state(copy.deepcopy(state["plant"]))
+
+
+# ----------------------------------------------------------------------------- helpers
+def _range_problem(rows, real, other) -> str | None:
+    """First parameter outside its declared range (or of the wrong kind), as one line."""
+    for r in rows:
+        if r["causality"] != "parameter":
+            continue
+        if r["type"] == "Real":
+            v = float(real[r["vr"]])
+            lo = -_INF if r["min"] is None else r["min"]
+            hi = _INF if r["max"] is None else r["max"]
+            if not math.isfinite(v) or not lo <= v <= hi:
+                return (f"parameter {r['name']} = {v!r} [{r['unit']}] is outside the allowed "
+                        f"range [{lo!r}, {hi!r}] (finite)")
+        elif r["type"] == "String" and not isinstance(other[r["vr"]], str):
+            return f"parameter {r['name']} must be a string"
+    return None
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"
+
+
+def _dedupe_sys_path(resources) -> None:
+    """pythonfmu inserts the resources folder into sys.path at every instantiation: keep one."""
+    import sys
+    if not resources:
+        return
+    seen = False
+    keep = []
+    for p in sys.path:
+        if p == resources:
+            if seen:
+                continue
+            seen = True
+        keep.append(p)
+    sys.path[:] = keep
