@@ -1,0 +1,548 @@
+"""Building the two FMUs and the SSP: ``freeswing build [--out DIR] [--force]``.
+
+Pipeline (one isolated worker process per FMU, both in parallel, then the parent):
+
+1. *stage*: a clean copy of the package (``plant/`` or ``controller_fmu/``: ``*.py`` and
+   ``models/*.xml``) and the FMU entry module into a temporary folder;
+2. *build*: pythonfmu's ``FmuBuilder.build_FMU`` (from Python) bundles the package as
+   ``resources/<package>/`` next to the entry module, so the FMU runs outside this repository;
+3. *metadata*: the entry module's ``variables()`` / ``model_info()``;
+4. *reference*: a reference result in FMI cross-check style (``<model>_in.csv``,
+   ``<model>_ref.csv``, ``<model>_ref.opt``), computed from the plain Python objects (not through
+   the FMU) for the inputs of ``_in.csv`` over the default experiment;
+5. *patch*: :mod:`verification.modeldescription` rewrites modelDescription.xml (units,
+   min/max, descriptions, explicit causality/variability/initial, ModelStructure, DefaultExperiment,
+   version, license); ``documentation/`` (index.html, externalDependencies.txt, licence) and
+   ``extra/reference/`` are added;
+6. *validate*: ``fmpy.validation.validate_fmu`` must report no problem (else the build fails);
+7. *SSP*: :func:`verification.ssp.write_ssp` writes ``freeswing.ssp`` with both FMUs.
+
+Results are cached by a content hash of every input (package sources and models, these build
+modules, the SSP scenario, the versions of Python, pythonfmu, fmpy, mujoco, numpy) in
+``$FREESWING_CACHE_DIR`` (default ``~/.cache/freeswing/fmus``): rebuilding unchanged sources
+only copies files. Workers run in subprocesses so that building never imports the entry modules
+into the calling process (pythonfmu FMUs share the host's ``sys.modules``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import __version__
+from .errors import FreeswingInputError
+
+__all__ = ["FMU_SPECS", "FmuSpec", "BuildResult", "build_fmus", "content_hash", "cache_root",
+           "repo_root", "build_cli_main", "PLANT_FMU", "CONTROLLER_FMU", "SSP_FILE",
+           "REFERENCE_SIGNALS"]
+
+PLANT_FMU = "FreeFloatingManipulator.fmu"
+CONTROLLER_FMU = "SwingFailureController.fmu"
+SSP_FILE = "freeswing.ssp"
+_BUILD_FORMAT = 3        # bump when the build output changes without a source change
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    """One FMU: its package, entry module and model name."""
+
+    kind: str
+    package: str
+    entry: str
+    model: str
+
+    @property
+    def filename(self) -> str:
+        return f"{self.model}.fmu"
+
+
+FMU_SPECS = (
+    FmuSpec("plant", "plant", "freeswing_plant", "FreeFloatingManipulator"),
+    FmuSpec("controller", "controller_fmu", "freeswing_controller", "SwingFailureController"),
+)
+
+#: signals stored in each reference result (base names; every element)
+REFERENCE_SIGNALS = {
+    "plant": ("q", "qd", "base_quat", "base_omega", "eef_pos", "momentum_ang"),
+    "controller": ("tau", "s", "e", "d_hat"),
+}
+_REF_T = 2.0            # s, reference horizon (= DefaultExperiment stopTime)
+_REF_H = 1e-3           # s, communication step (= DefaultExperiment stepSize)
+_REF_GRID = 0.01        # s, input table spacing
+
+
+@dataclass
+class BuildResult:
+    """Where the built files are and how they were obtained."""
+
+    directory: Path
+    content_hash: str
+    cached: bool
+    files: dict = field(default_factory=dict)       # name -> Path
+    manifest: dict = field(default_factory=dict)
+
+    @property
+    def plant(self) -> Path:
+        return self.files[PLANT_FMU]
+
+    @property
+    def controller(self) -> Path:
+        return self.files[CONTROLLER_FMU]
+
+    @property
+    def ssp(self) -> Path:
+        return self.files[SSP_FILE]
+
+
+# ----------------------------------------------------------------------------- hashing
+def repo_root() -> Path:
+    """The source tree holding ``plant/``, ``controller_fmu/`` and ``verification/``."""
+    return Path(__file__).resolve().parents[1]
+
+
+def cache_root() -> Path:
+    """Content-hash cache folder (``$FREESWING_CACHE_DIR`` or ``~/.cache/freeswing/fmus``)."""
+    env = os.environ.get("FREESWING_CACHE_DIR")
+    if env:
+        return Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "freeswing" / "fmus"
+
+
+def _package_files(root: Path, package: str) -> list:
+    pkg = root / package
+    files = sorted(p for p in pkg.rglob("*.py") if "__pycache__" not in p.parts)
+    files += sorted((pkg / "models").glob("*.xml"))
+    return files
+
+
+def _versions() -> dict:
+    from importlib import metadata
+    out = {"python": f"{sys.version_info.major}.{sys.version_info.minor}.{sys.version_info.micro}",
+           "freeswing": __version__}
+    for dist in ("pythonfmu", "fmpy", "mujoco", "numpy", "scipy"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def content_hash(root: Path | None = None, scenario_source: bytes = b"") -> str:
+    """sha256 over every input of the build (sources, build modules, scenario, versions)."""
+    root = Path(root) if root else repo_root()
+    h = hashlib.sha256()
+    h.update(f"format {_BUILD_FORMAT}\n".encode())
+    here = Path(__file__).resolve().parent
+    files = []
+    for spec in FMU_SPECS:
+        files += _package_files(root, spec.package)
+    files += [here / n for n in ("fmu_build.py", "modeldescription.py", "fmu_docs.py", "ssp.py")]
+    for f in files:
+        rel = f.relative_to(root) if f.is_relative_to(root) else f.name
+        h.update(str(rel).encode() + b"\0" + f.read_bytes() + b"\0")
+    h.update(json.dumps(_versions(), sort_keys=True).encode())
+    h.update(scenario_source)
+    return h.hexdigest()
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+# ----------------------------------------------------------------------------- public API
+def build_fmus(out_dir=None, *, force: bool = False, cache_dir=None, root=None,
+               scenario=None, progress: bool = False) -> BuildResult:
+    """Build (or take from the cache) both FMUs and the SSP.
+
+    Parameters
+    ----------
+    out_dir : path, optional
+        Copy ``FreeFloatingManipulator.fmu``, ``SwingFailureController.fmu`` and
+        ``freeswing.ssp`` there (created if missing). None: use the cache folder directly.
+    force : bool
+        Rebuild even if the content hash is in the cache.
+    cache_dir : path, optional
+        Cache root (default :func:`cache_root`).
+    root : path, optional
+        Source tree (default :func:`repo_root`).
+    scenario : Scenario, optional
+        The SSP's parameter set (default :func:`verification.ssp.default_scenario`).
+    progress : bool
+        Show a rich progress display on stderr.
+
+    Returns
+    -------
+    BuildResult
+
+    Raises
+    ------
+    FreeswingInputError
+        If a worker fails or ``fmpy validate`` reports a problem (message names the FMU).
+    """
+    from .ssp import default_scenario, scenario_source
+
+    root = Path(root) if root else repo_root()
+    cache = Path(cache_dir) if cache_dir else cache_root()
+    sc = scenario if scenario is not None else default_scenario()
+    digest = content_hash(root, scenario_source(sc))
+    target = cache / digest[:20]
+    names = (PLANT_FMU, CONTROLLER_FMU, SSP_FILE)
+    cached = (not force) and all((target / n).is_file() for n in names) \
+        and (target / "manifest.json").is_file()
+    display = _Progress(progress)
+    try:
+        if not cached:
+            _build_into(target, root, digest, sc, display)
+        else:
+            display.note(f"unchanged sources (content hash {digest[:12]}): using the cache")
+        files = {n: target / n for n in names}
+        manifest = json.loads((target / "manifest.json").read_text())
+        if out_dir is not None:
+            out = Path(out_dir)
+            out.mkdir(parents=True, exist_ok=True)
+            for n in names:
+                tmp = out / f".{n}.tmp"
+                shutil.copyfile(target / n, tmp)
+                os.replace(tmp, out / n)
+            files = {n: out / n for n in names}
+            display.note(f"wrote {', '.join(names)} to {out}")
+    finally:
+        display.close()
+    return BuildResult(target if out_dir is None else Path(out_dir), digest, cached, files, manifest)
+
+
+def build_cli_main(args) -> int:
+    """``freeswing build [--out DIR] [--force]``: build, validate, write the FMUs and the SSP."""
+    t0 = time.perf_counter()
+    res = build_fmus(getattr(args, "out", None) or "build", force=bool(getattr(args, "force", False)),
+                     progress=True)
+    how = "from the cache" if res.cached else "built"
+    print(f"freeswing build: {how} in {time.perf_counter() - t0:.1f} s "
+          f"(content hash {res.content_hash[:12]})")
+    for name, path in res.files.items():
+        problems = res.manifest.get("validation", {}).get(name)
+        tag = "" if problems is None else ("  fmpy validate: no problems" if not problems
+                                          else f"  fmpy validate: {len(problems)} problem(s)")
+        print(f"  {path}{tag}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- parent side
+def _build_into(target: Path, root: Path, digest: str, scenario, display) -> None:
+    from .ssp import write_ssp
+
+    target.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix="build-", dir=target.parent))
+    try:
+        procs = {}
+        for spec in FMU_SPECS:
+            wd = work / spec.kind
+            wd.mkdir()
+            procs[spec.kind] = _Worker(spec, root, wd, digest, display)
+        for w in procs.values():
+            w.wait()
+        out = work / "out"
+        out.mkdir()
+        validation = {}
+        for spec in FMU_SPECS:
+            w = procs[spec.kind]
+            tid = display.task(f"{spec.model}: patch + validate", 2)
+            meta = json.loads((w.workdir / "meta.json").read_text())
+            dest = out / spec.filename
+            _assemble(spec, w.workdir, meta, dest, digest)
+            display.advance(tid)
+            problems = _validate(dest)
+            validation[spec.filename] = problems
+            display.advance(tid)
+            if problems:
+                raise FreeswingInputError(
+                    f"{spec.filename}: fmpy validate reports {len(problems)} problem(s): {problems[0]}")
+        tid = display.task("freeswing.ssp: system + parameter set", 1)
+        write_ssp(out / SSP_FILE, out / PLANT_FMU, out / CONTROLLER_FMU, scenario)
+        display.advance(tid)
+        manifest = {
+            "content_hash": digest, "versions": _versions(),
+            "built_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "files": {n: _sha256(out / n) for n in (PLANT_FMU, CONTROLLER_FMU, SSP_FILE)},
+            "validation": validation, "scenario": scenario.to_dict(),
+        }
+        (out / "manifest.json").write_text(json.dumps(manifest, indent=2))
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(out, target)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _validate(path: Path) -> list:
+    from fmpy.validation import validate_fmu
+    return list(validate_fmu(str(path)))
+
+
+def _assemble(spec: FmuSpec, workdir: Path, meta: dict, dest: Path, digest: str) -> None:
+    """pythonfmu's archive + patched modelDescription + documentation + extra/reference."""
+    from pythonfmu import __version__ as pfmu_version
+
+    from . import fmu_docs
+    from .modeldescription import patch_model_description
+
+    raw = workdir / "raw" / spec.filename
+    with zipfile.ZipFile(raw) as zin:
+        md = patch_model_description(
+            zin.read("modelDescription.xml"), meta["variables"], meta["info"], version=__version__,
+            content_hash=digest, generation_tool=f"freeswing {__version__} (pythonfmu {pfmu_version})")
+        tmp = dest.with_suffix(".tmp")
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+            zout.writestr("modelDescription.xml", md)
+            for item in zin.infolist():
+                if item.filename == "modelDescription.xml" or item.filename.startswith("documentation/"):
+                    continue
+                zout.writestr(item, zin.read(item.filename))
+            zout.writestr("documentation/index.html",
+                          fmu_docs.index_html(spec.kind, meta["variables"], meta["info"], __version__))
+            zout.writestr("documentation/externalDependencies.txt",
+                          fmu_docs.external_dependencies(spec.kind))
+            zout.writestr("documentation/licenses/LICENSE.txt", fmu_docs.LICENSE_TEXT)
+            for f in sorted((workdir / "reference").iterdir()):
+                zout.write(f, f"extra/reference/{f.name}")
+    os.replace(tmp, dest)
+
+
+class _Worker:
+    """One build worker subprocess; its '@@' progress lines drive the display."""
+
+    _STEPS = ("stage", "build", "metadata", "reference", "done")
+
+    def __init__(self, spec, root, workdir, digest, display):
+        self.spec, self.workdir, self.display = spec, Path(workdir), display
+        self.task = display.task(f"{spec.model}: pythonfmu build", len(self._STEPS))
+        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        code = ("import sys; sys.path.insert(0, sys.argv[1]); "
+                "from verification.fmu_build import _worker_main; _worker_main(sys.argv[2:])")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", code, str(Path(__file__).resolve().parents[1]), spec.kind,
+             str(root), str(workdir), digest],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=str(workdir))
+        self.lines = []
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            if line.startswith("@@ "):
+                self.display.advance(self.task, line[3:].strip())
+            else:
+                self.lines.append(line.rstrip())
+
+    def wait(self):
+        rc = self.proc.wait()
+        self.thread.join()
+        if rc != 0:
+            tail = "; ".join(x for x in self.lines[-6:] if x.strip())
+            raise FreeswingInputError(f"{self.spec.filename}: build worker failed (exit {rc}): {tail}")
+
+
+class _Progress:
+    """A rich progress display (or nothing)."""
+
+    def __init__(self, enabled: bool):
+        self._p = None
+        self._lock = threading.Lock()
+        if enabled:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+            self._p = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                               TextColumn("{task.fields[step]}"), TimeElapsedColumn(),
+                               console=Console(stderr=True), transient=False)
+            self._p.start()
+
+    def task(self, text: str, total: int):
+        if self._p is None:
+            return None
+        with self._lock:
+            return self._p.add_task(text, total=total, step="")
+
+    def advance(self, tid, step: str = ""):
+        if self._p is not None and tid is not None:
+            with self._lock:
+                self._p.update(tid, advance=1, step=step)
+
+    def note(self, text: str):
+        if self._p is not None:
+            self._p.console.print(text)
+
+    def close(self):
+        if self._p is not None:
+            self._p.stop()
+
+
+# ----------------------------------------------------------------------------- worker side
+def _worker_main(argv) -> None:
+    """Subprocess entry: stage, pythonfmu build, metadata and reference result of one FMU."""
+    kind, root, workdir, digest = argv
+    spec = {s.kind: s for s in FMU_SPECS}[kind]
+    root, workdir = Path(root), Path(workdir)
+    print("@@ stage", flush=True)
+    stage = workdir / "stage"
+    pkg_dst = stage / spec.package
+    for f in _package_files(root, spec.package):
+        rel = f.relative_to(root / spec.package)
+        if rel.name == f"{spec.entry}.py" and len(rel.parts) == 1:
+            continue
+        (pkg_dst / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(f, pkg_dst / rel)
+    entry = stage / f"{spec.entry}.py"
+    shutil.copy2(root / spec.package / f"{spec.entry}.py", entry)
+
+    print("@@ build", flush=True)
+    from pythonfmu import FmuBuilder
+    raw = workdir / "raw"
+    raw.mkdir()
+    built = FmuBuilder.build_FMU(entry, dest=raw / spec.filename, project_files=[pkg_dst])
+    assert Path(built).name == spec.filename, built
+
+    print("@@ metadata", flush=True)
+    import importlib
+    mod = importlib.import_module(spec.entry)
+    variables, info = mod.variables(), mod.model_info()
+
+    print("@@ reference", flush=True)
+    ref = workdir / "reference"
+    ref.mkdir()
+    (_reference_plant if kind == "plant" else _reference_controller)(ref, spec.model, variables)
+    (workdir / "meta.json").write_text(json.dumps({"variables": variables, "info": info},
+                                                  allow_nan=True))
+    print("@@ done", flush=True)
+
+
+def _fmpy_interp(time_k: float, t, table):
+    """fmpy's linear interpolation of an input table (simulation.Input.interpolate, continuous)."""
+    import numpy as np
+    i0 = int(np.searchsorted(t, time_k))
+    if i0 == 0:
+        return table[0].copy()
+    if i0 == len(t):
+        return table[-1].copy()
+    i0 -= 1
+    t0, t1 = t[i0], t[i0 + 1]
+    w0 = (t1 - time_k) / (t1 - t0)
+    w1 = 1 - w0
+    return w0 * table[i0] + w1 * table[i0 + 1]
+
+
+def _write_cross_check(ref: Path, model: str, t_in, in_cols, u_in, t_out, out_cols, y_out):
+    import numpy as np
+    from fmpy.util import write_csv
+
+    def table(names, t, data):
+        dt = np.dtype([("time", np.float64)] + [(n, np.float64) for n in names])
+        arr = np.zeros(len(t), dtype=dt)
+        arr["time"] = t
+        for j, n in enumerate(names):
+            arr[n] = data[:, j]
+        return arr
+
+    write_csv(ref / f"{model}_in.csv", table(in_cols, t_in, u_in))
+    write_csv(ref / f"{model}_ref.csv", table(out_cols, t_out, y_out))
+    (ref / f"{model}_ref.opt").write_text(
+        f"StartTime, 0.0\nStopTime, {_REF_T!r}\nStepSize, {_REF_H!r}\nRelTol, 1e-06\n")
+    (ref / "README.txt").write_text(
+        f"Reference result of {model} in the FMI cross-check format: {model}_in.csv (inputs, "
+        "linearly interpolated), {model}_ref.csv (outputs at every communication point), "
+        f"{model}_ref.opt (experiment). Computed by freeswing {__version__} from the plain Python "
+        "objects with the FMU's default parameters (not through the FMU), replaying the inputs "
+        "the way fmpy.simulate_fmu applies them. Reproduce: "
+        f"fmpy simulate {model}.fmu --input-file {model}_in.csv --output-interval {_REF_H!r} "
+        f"--stop-time {_REF_T!r}\n".replace("{model}", model))
+
+
+def _columns(variables, bases) -> list:
+    return [r["name"] for r in variables if r["base"] in bases and r["causality"] == "output"]
+
+
+def _reference_plant(ref: Path, model: str, variables) -> None:
+    import numpy as np
+
+    from plant import FreeFloatingPlant, PlantConfig
+
+    n = sum(1 for r in variables if r["base"] == "tau")
+    t_in = np.round(np.arange(0.0, _REF_T + _REF_GRID / 2, _REF_GRID), 12)
+    amp = np.array([40.0, 150.0, 150.0, 80.0, 20.0, 15.0, 5.0])[:n]
+    freq = np.array([0.5, 0.7, 0.4, 0.9, 1.1, 1.3, 1.7])[:n]
+    u_in = amp * np.sin(2 * np.pi * freq * t_in[:, None])
+    in_cols = [f"tau[{i + 1}]" for i in range(n)]
+    cols = _columns(variables, REFERENCE_SIGNALS["plant"])
+    plant = FreeFloatingPlant(PlantConfig())          # the FMU's default parameters
+    nsteps = int(round(_REF_T / _REF_H))
+
+    def sample():
+        y = plant.outputs()
+        return np.concatenate([np.asarray(y[b], dtype=float).ravel()
+                               for b in REFERENCE_SIGNALS["plant"]])
+
+    rows, times = [sample()], [0.0]
+    for k in range(nsteps):
+        time_k = 0.0 + k * _REF_H if k else 0.0
+        u = _fmpy_interp(time_k, t_in, u_in)
+        plant.do_step(u, _REF_H)
+        rows.append(sample())
+        times.append(0.0 + (k + 1) * _REF_H)
+    _write_cross_check(ref, model, t_in, in_cols, u_in, np.array(times), cols, np.array(rows))
+
+
+def _reference_controller(ref: Path, model: str, variables) -> None:
+    import math
+
+    import numpy as np
+
+    from controller_fmu import ControllerConfig, SwingFailureController
+
+    start = {r["name"]: r["start"] for r in variables}
+    n = sum(1 for r in variables if r["base"] == "q")
+    fs = tuple(bool(start[f"free_swinging[{i + 1}]"]) for i in range(n))
+    target = tuple(start[f"target[{i + 1}]"] for i in range(n))
+    cfg = ControllerConfig(mode=int(start["mode"]), task=int(start["task"]), free_swinging=fs,
+                           target=target)             # every other field: ControllerConfig default
+    ctrl = SwingFailureController(cfg)
+    q0 = np.array([start[f"q[{i + 1}]"] for i in range(n)])
+    t_in = np.round(np.arange(0.0, _REF_T + _REF_GRID / 2, _REF_GRID), 12)
+    w = 2 * np.pi * 0.25
+    amp = np.full(n, math.radians(2.0))
+    q = q0 + amp * np.sin(w * t_in[:, None])
+    qd = amp * w * np.cos(w * t_in[:, None])
+    ang = 0.002 * np.sin(w * t_in)
+    quat = np.column_stack([np.cos(ang / 2), np.sin(ang / 2), np.zeros_like(ang), np.zeros_like(ang)])
+    omega = np.column_stack([0.001 * w * np.cos(w * t_in), np.zeros_like(ang), np.zeros_like(ang)])
+    vel = np.zeros((len(t_in), 3))
+    u_in = np.hstack([q, qd, quat, omega, vel])
+    in_cols = ([f"q[{i + 1}]" for i in range(n)] + [f"qd[{i + 1}]" for i in range(n)]
+               + [f"base_quat[{i + 1}]" for i in range(4)] + [f"base_omega[{i + 1}]" for i in range(3)]
+               + [f"base_vel[{i + 1}]" for i in range(3)])
+    bases = REFERENCE_SIGNALS["controller"]
+    cols = [c for c in _columns(variables, bases)
+            if not (c.split("[")[0] != "tau" and int(c.split("[")[1][:-1]) > ctrl.m)]
+    nsteps = int(round(_REF_T / _REF_H))
+
+    def sample(u):
+        return np.concatenate([np.asarray(u[b], dtype=float).ravel()[: (n if b == "tau" else ctrl.m)]
+                               for b in bases])
+
+    rows, times = [np.zeros(len(cols))], [0.0]       # outputs before the first step: start = 0
+    for k in range(nsteps):
+        time_k = 0.0 + k * _REF_H if k else 0.0
+        x = _fmpy_interp(time_k, t_in, u_in)
+        ctrl.step(time_k, x[:n], x[n:2 * n], x[2 * n:2 * n + 4], x[2 * n + 4:2 * n + 7], x[2 * n + 7:])
+        rows.append(sample(ctrl.outputs()))
+        times.append(0.0 + (k + 1) * _REF_H)
+    _write_cross_check(ref, model, t_in, in_cols, u_in, np.array(times), cols, np.array(rows))
