@@ -1,0 +1,636 @@
+"""Campaigns: which runs verify each requirement, running them, and the verdicts.
+
+Per requirement and per (task, controller) pair of its plan, a campaign runs
+
+- the **nominal** scenario (the plan's nominal envelope point),
+- the **pinned** counterexamples (envelope points kept in the requirement file), and
+- an i.i.d. uniform **sample** of the envelope box: point j of requirement ``uid`` is drawn from
+  ``numpy.random.SeedSequence([seed, uid_key(uid), j])``, so it depends on nothing but
+  (seed, uid, j): not on the executor, the number of workers, the order runs finish in, or the
+  other requirements. ``--quick`` takes the first ``quick_samples`` points of the same sequence.
+
+Identical scenarios (e.g. the nominal task-1 run shared by several requirements) run once. A
+*unit* of work is one scenario with its variants; the worker runs it and evaluates every
+criterion that uses it, so only small results travel back (plus a decimated copy of the signals
+for plots).
+
+Executors are pluggable (:class:`Executor`): :class:`SerialExecutor` (in process) and
+:class:`LocalPoolExecutor` (``concurrent.futures.ProcessPoolExecutor``). A distributed executor
+(Dask, issue 6) implements the same two methods. Results are gathered by unit key and sorted,
+so the outcome is identical whatever the executor and the worker count.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+import numpy as np
+
+from .errors import FreeswingInputError
+from .monitors import FAIL, INCONCLUSIVE, NOT_RUN, PASS, MonitorResult, evaluate
+from .requirements import Requirement, RequirementSet, point_to_scenario_dict
+from .scenario import TASK_NAMES, Scenario, scenario_from_dict
+from .trace import Trace
+
+__all__ = [
+    "Executor", "SerialExecutor", "LocalPoolExecutor", "make_executor",
+    "CosimRunner", "InprocessRunner", "Unit", "RunRecord", "Outcome", "Campaign",
+    "plan_campaign", "run_campaign", "run_unit", "sample_points", "uid_key", "scenario_for",
+    "evaluate_point", "violation_upper_bound", "aggregate", "CHECKS",
+]
+
+
+# =============================================================================== runners
+class CosimRunner:
+    """Runs a scenario on the FMU co-simulation (``verification.cosim.run_cosim``); picklable."""
+
+    name = "cosim"
+
+    def __init__(self, fmu_dir):
+        self.fmu_dir = str(fmu_dir)
+
+    def __call__(self, scenario: Scenario) -> Trace:
+        from .cosim import run_cosim
+        return run_cosim(scenario, self.fmu_dir)
+
+
+class InprocessRunner:
+    """Runs a scenario on the in-process loop (reference for the FMU cross-check); picklable."""
+
+    name = "inprocess"
+
+    def __call__(self, scenario: Scenario) -> Trace:
+        from .loop import run_inprocess
+        return run_inprocess(scenario)
+
+
+# =============================================================================== checks
+def _check_fmu_validate(fmu_dir):
+    """fmpy's validation of both FMUs' modelDescription.xml (the project's compliance gate)."""
+    from pathlib import Path
+
+    from fmpy.validation import validate_fmu
+
+    from .fmu_build import CONTROLLER_FMU, PLANT_FMU
+    if fmu_dir is None:
+        return INCONCLUSIVE, "no FMU directory (the campaign did not run on FMUs)"
+    problems, seen = [], []
+    for name in (PLANT_FMU, CONTROLLER_FMU):
+        path = Path(fmu_dir) / name
+        if not path.is_file():
+            return INCONCLUSIVE, f"{name} not found in {fmu_dir}"
+        seen.append(name)
+        problems += [f"{name}: {p}" for p in validate_fmu(str(path))]
+    if problems:
+        return FAIL, "; ".join(problems)[:2000]
+    return PASS, f"fmpy validate: no problems in {', '.join(seen)}"
+
+
+def _check_ssp_second_master(fmu_dir):
+    from . import interop
+    fn = getattr(interop, "check_second_master", None) or getattr(interop, "run_check", None)
+    if fn is None:
+        return INCONCLUSIVE, "verification.interop offers no check function"
+    res = fn(fmu_dir)
+    if isinstance(res, tuple):
+        ok, detail = res[0], res[1]
+    else:
+        ok, detail = bool(res), ""
+    return (PASS if ok else FAIL), str(detail)[:2000]
+
+
+#: check name -> function(fmu_dir) -> (verdict, detail)
+CHECKS = {"fmu-validate": _check_fmu_validate, "ssp-second-master": _check_ssp_second_master}
+
+
+def _run_check(name, fmu_dir, checks=None):
+    fn = (checks or CHECKS).get(name)
+    if fn is None:
+        return {"name": name, "verdict": INCONCLUSIVE, "detail": "no implementation"}
+    try:
+        v, detail = fn(fmu_dir)
+    except ImportError as exc:
+        v, detail = INCONCLUSIVE, f"not available: {exc}"
+    except Exception as exc:  # a crashing check is evidence of nothing
+        v, detail = INCONCLUSIVE, f"check crashed: {type(exc).__name__}: {exc}"
+    return {"name": name, "verdict": v, "detail": detail}
+
+
+# =============================================================================== sampling
+def uid_key(uid: str) -> int:
+    """A stable 32-bit integer of a uid (sha256; Python's hash() is salted per process)."""
+    return int.from_bytes(hashlib.sha256(uid.encode()).digest()[:4], "big")
+
+
+def sample_points(req: Requirement, seed: int, count: int) -> list:
+    """The first ``count`` i.i.d. uniform points of the requirement's envelope.
+
+    Returns
+    -------
+    list of (point dict, run seed int)
+        Point j depends only on (seed, uid, j).
+    """
+    names, lo, hi = req.envelope_box()
+    out = []
+    for j in range(count):
+        ss = np.random.SeedSequence([int(seed) & 0xFFFFFFFF, uid_key(req.uid), j])
+        rng = np.random.default_rng(ss)
+        u = rng.random(len(names))
+        point = {n: float(a + (b - a) * x) for n, a, b, x in zip(names, lo, hi, u)}
+        point = dict(req.plan.nominal, **point) if req.plan else point
+        out.append((point, int(ss.generate_state(1)[0])))
+    return out
+
+
+def scenario_for(req: Requirement, task: int, controller: str, point: dict, *, name="scenario",
+                 seed=0, variant=None) -> Scenario:
+    """The validated Scenario of one envelope point (also the objective's input in falsification)."""
+    d = point_to_scenario_dict(req.plan, task, controller, point, name=name, seed=seed, variant=variant)
+    return scenario_from_dict(d, where=f"{req.file}: {req.uid}")
+
+
+# =============================================================================== plan
+@dataclass(frozen=True)
+class Evaluation:
+    """One requirement evaluation on one unit."""
+
+    uid: str
+    kind: str           # "nominal", "pinned", "sample"
+    index: int
+    task: int
+    controller: str
+    point: tuple        # sorted (dim, value) pairs
+    seed: int
+
+
+@dataclass
+class Unit:
+    """One scenario (with its variants) and the evaluations that use its runs."""
+
+    key: str
+    scenario: Scenario
+    variants: tuple                 # ((name, Scenario, runner name), ...)
+    evaluations: list = field(default_factory=list)
+
+
+def _unit_key(sc: Scenario, variants) -> str:
+    d = sc.to_dict()
+    d.pop("name", None)
+    d.pop("seed", None)
+    vd = []
+    for name, vs, runner in variants:
+        x = vs.to_dict()
+        x.pop("name", None)
+        x.pop("seed", None)
+        vd.append([name, runner, x])
+    text = json.dumps([d, vd], sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def plan_campaign(reqs: RequirementSet, *, seed: int = 0, quick: bool = False, only=None) -> list:
+    """The units of a campaign, sorted by key (deterministic).
+
+    Parameters
+    ----------
+    reqs : RequirementSet
+    seed : int
+    quick : bool
+        Use ``quick_samples`` draws instead of ``samples``.
+    only : iterable of str, optional
+        Restrict to these uids.
+    """
+    units: dict = {}
+    for req in reqs:
+        if only and req.uid not in only:
+            continue
+        if req.criterion is None or req.plan is None or not req.plan.pairs:
+            continue
+        plan = req.plan
+        count = plan.quick_samples if quick else plan.samples
+        points = [("nominal", 0, plan.nominal, int(seed))]
+        points += [("pinned", i, p, int(seed)) for i, p in enumerate(plan.pinned)]
+        points += [("sample", j, p, s) for j, (p, s) in enumerate(sample_points(req, seed, count))]
+        for kind, idx, point, run_seed in points:
+            for task, ctrl in plan.pairs:
+                name = f"{req.uid}-{kind}{idx}-task{task}-{ctrl}"
+                sc = scenario_for(req, task, ctrl, point, name=name, seed=run_seed)
+                variants = tuple(
+                    (vn, scenario_for(req, task, ctrl, point, name=f"{name}-{vn}", seed=run_seed, variant=v),
+                     v.get("runner", "main"))
+                    for vn, v in sorted(plan.variants.items()))
+                key = _unit_key(sc, variants)
+                u = units.setdefault(key, Unit(key, sc, variants))
+                u.evaluations.append(Evaluation(req.uid, kind, idx, task, ctrl,
+                                                tuple(sorted(point.items())), run_seed))
+    return [units[k] for k in sorted(units)]
+
+
+# =============================================================================== worker
+_PLOT_POINTS = 1500
+
+
+def _plot_data(tr: Trace) -> dict:
+    """A decimated copy of the signals the report plots (degrees at this edge)."""
+    n = len(tr.t)
+    step = max(1, int(math.ceil(n / _PLOT_POINTS)))
+    sl = slice(0, n, step)
+    out = {"t": tr.t[sl].tolist()}
+    pidx = tr.passive_index
+    sig = tr.signals
+    if "q" in sig:
+        out["passive_q_deg"] = np.degrees(sig["q"][sl][:, pidx]).tolist()
+        out["passive_joints"] = [int(i) + 1 for i in pidx]
+        out["target_deg"] = np.degrees(np.asarray(tr.meta.get("target", []), dtype=float)).tolist()
+    if "s" in sig:
+        out["s"] = sig["s"][sl].tolist()
+    if "tau" in sig:
+        mask = np.ones(sig["tau"].shape[1], dtype=bool)
+        mask[pidx] = False
+        out["tau_active"] = sig["tau"][sl][:, mask].tolist()
+        out["active_joints"] = [int(i) + 1 for i in np.flatnonzero(mask)]
+    if "base_att_err" in sig:
+        out["base_att_err_deg"] = np.degrees(sig["base_att_err"][sl]).tolist()
+    # peaks the decimation could hide
+    if "tau" in sig and sig["tau"].size:
+        out["tau_active_peak"] = float(np.max(np.abs(sig["tau"][:, mask]))) if mask.any() else 0.0
+    return out
+
+
+def _resolve_runner(runners, name):
+    if name in ("main", None):
+        return runners["main"]
+    if name in runners:
+        return runners[name]
+    if name == "inprocess":
+        return InprocessRunner()
+    return runners["main"]
+
+
+def run_unit(unit: Unit, runners: dict, criteria: dict) -> dict:
+    """Run one unit and evaluate its criteria (executes in a worker process).
+
+    Parameters
+    ----------
+    unit : Unit
+    runners : dict
+        ``"main"`` -> callable(Scenario) -> Trace; optionally ``"inprocess"``, ``"cosim"``.
+    criteria : dict of uid -> Criterion
+
+    Returns
+    -------
+    dict
+        ``key``, ``status``, ``wall_s``, ``results`` (per evaluation: MonitorResult dict),
+        ``plot`` (decimated signals of the main run).
+    """
+    t0 = time.perf_counter()
+    traces, status, error = {}, "ok", ""
+    try:
+        traces[None] = _resolve_runner(runners, "main")(unit.scenario)
+        for vname, vsc, rname in unit.variants:
+            traces[vname] = _resolve_runner(runners, rname)(vsc)
+    except FreeswingInputError as exc:
+        status, error = "input-error", str(exc)
+    except Exception as exc:  # a crashed run is solver trouble: INCONCLUSIVE, with the reason kept
+        status = "crashed"
+        error = f"{type(exc).__name__}: {exc}\n" + "".join(traceback.format_exc(limit=6))
+    results = []
+    for ev in unit.evaluations:
+        crit = criteria[ev.uid]
+        if status != "ok":
+            mr = MonitorResult(INCONCLUSIVE, unit=crit.unit, bound=crit.bound,
+                               reason=f"run {status}: {error.splitlines()[0] if error else ''}")
+        else:
+            try:
+                mr = evaluate(crit, traces)
+            except Exception as exc:
+                mr = MonitorResult(INCONCLUSIVE, unit=crit.unit, bound=crit.bound,
+                                   reason=f"monitor crashed: {type(exc).__name__}: {exc}")
+        results.append(mr.to_dict())
+    plot = _plot_data(traces[None]) if None in traces else {}
+    if None in traces:
+        status = str(traces[None].meta.get("status", "ok")) if status == "ok" else status
+    return {"key": unit.key, "status": status, "error": error, "wall_s": time.perf_counter() - t0,
+            "results": results, "plot": plot,
+            "sim_s": float(traces[None].duration()) if None in traces else 0.0}
+
+
+# =============================================================================== executors
+class Executor:
+    """Runs ``fn(item, *args)`` for many items; yields ``(index, result)`` as they finish.
+
+    Subclasses implement :meth:`map_unordered` and, if they hold resources, :meth:`close`.
+    The order of completion does not matter: the campaign sorts results by unit key.
+    """
+
+    workers = 1
+
+    def map_unordered(self, fn: Callable, items: list, *args) -> Iterable:
+        raise NotImplementedError
+
+    def close(self):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class SerialExecutor(Executor):
+    """Everything in the calling process (tests, debugging, one worker)."""
+
+    def map_unordered(self, fn, items, *args):
+        for i, it in enumerate(items):
+            yield i, fn(it, *args)
+
+
+class LocalPoolExecutor(Executor):
+    """A local ``ProcessPoolExecutor`` (spawned workers: no fork of a threaded parent)."""
+
+    def __init__(self, workers: int | None = None):
+        import multiprocessing as mp
+        self.workers = int(workers or os.cpu_count() or 1)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+
+    def map_unordered(self, fn, items, *args):
+        futs = {self._pool.submit(fn, it, *args): i for i, it in enumerate(items)}
+        pending = set(futs)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                yield futs[f], f.result()
+
+    def close(self):
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def make_executor(workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """The executor for a campaign: serial for one worker, a local pool otherwise.
+
+    A ``scheduler`` address is handed to ``verification.distributed.DaskExecutor`` (issue 6).
+    """
+    if scheduler:
+        try:
+            from .distributed import DaskExecutor  # provided by the cluster work (issue 6)
+        except ImportError:
+            raise FreeswingInputError(
+                f"--scheduler {scheduler}: distributed campaigns are not available in this build "
+                "(verification.distributed is missing; allowed: omit --scheduler)") from None
+        return DaskExecutor(scheduler)
+    w = int(workers or os.cpu_count() or 1)
+    return SerialExecutor() if w == 1 else LocalPoolExecutor(w)
+
+
+# =============================================================================== outcomes
+@dataclass
+class RunRecord:
+    """One requirement evaluation on one run (what the evidence lists)."""
+
+    uid: str
+    kind: str
+    index: int
+    task: int
+    controller: str
+    point: dict
+    seed: int
+    scenario: dict
+    result: dict
+    unit_key: str
+    status: str
+
+    @property
+    def verdict(self) -> str:
+        return self.result["verdict"]
+
+    @property
+    def robustness(self):
+        r = self.result.get("robustness")
+        if isinstance(r, str):
+            return math.inf if r == "inf" else -math.inf
+        return r
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "index": self.index, "task": TASK_NAMES.get(self.task, self.task),
+                "controller": self.controller, "point": self.point, "seed": self.seed,
+                "scenario": self.scenario, "unit": self.unit_key, "status": self.status, **self.result}
+
+
+@dataclass
+class Outcome:
+    """The verdict of one requirement and what it rests on."""
+
+    uid: str
+    verdict: str
+    reason: str = ""
+    own_verdict: str = NOT_RUN
+    runs: list = field(default_factory=list)
+    checks: list = field(default_factory=list)
+    worst: RunRecord | None = None
+    worst_plot: dict | None = None
+    marked_by: list = field(default_factory=list)
+
+    @property
+    def counts(self) -> dict:
+        c = {PASS: 0, FAIL: 0, INCONCLUSIVE: 0}
+        for r in self.runs:
+            c[r.verdict] = c.get(r.verdict, 0) + 1
+        return c
+
+    @property
+    def counterexamples(self) -> list:
+        return sorted((r for r in self.runs if r.verdict == FAIL), key=lambda r: (r.robustness, r.kind, r.index, r.task))
+
+
+@dataclass
+class Campaign:
+    """A finished campaign: outcomes by uid (requirement order), plus bookkeeping."""
+
+    outcomes: dict
+    seed: int
+    quick: bool
+    n_units: int
+    sim_seconds: float
+    wall_seconds: float
+    unit_walls: dict = field(default_factory=dict)
+
+
+def violation_upper_bound(n: int, failures: int, confidence: float = 0.95) -> float | None:
+    """One-sided Clopper-Pearson upper bound on the violation probability (0 of n: ~3/n)."""
+    if n <= 0:
+        return None
+    if failures >= n:
+        return 1.0
+    from scipy.stats import beta
+    return float(beta.ppf(confidence, failures + 1, n - failures))
+
+
+def _own_verdict(runs: list, checks: list) -> tuple:
+    vs = [r.verdict for r in runs] + [c["verdict"] for c in checks]
+    if not vs:
+        return NOT_RUN, "no runs"
+    if FAIL in vs:
+        nf = sum(v == FAIL for v in vs)
+        return FAIL, f"{nf} of {len(vs)} runs/checks fail"
+    if INCONCLUSIVE in vs:
+        bad = [r for r in runs if r.verdict == INCONCLUSIVE]
+        why = bad[0].result.get("reason", "") if bad else next(c["detail"] for c in checks if c["verdict"] == INCONCLUSIVE)
+        return INCONCLUSIVE, f"{sum(v == INCONCLUSIVE for v in vs)} of {len(vs)} inconclusive: {why}"
+    return PASS, f"all {len(vs)} runs/checks pass"
+
+
+def aggregate(reqs: RequirementSet, runs_by_uid: dict, checks_by_uid: dict, plots: dict) -> dict:
+    """Verdict per requirement: own evidence, then children; a failure marks every ancestor."""
+    out = {}
+    for req in reqs:
+        runs = sorted(runs_by_uid.get(req.uid, []), key=lambda r: (
+            {"nominal": 0, "pinned": 1, "sample": 2}[r.kind], r.index, r.task, r.controller))
+        checks = checks_by_uid.get(req.uid, [])
+        if req.criterion is None and not checks:
+            own, why = NOT_RUN, "verified through its children"
+        elif req.criterion is not None and (req.plan is None or not req.plan.pairs) and not checks:
+            own, why = NOT_RUN, "no scenarios: nothing ran (add [req.scenarios] tasks and controllers)"
+        else:
+            own, why = _own_verdict(runs, checks)
+        with_rob = [r for r in runs if r.robustness is not None]
+        worst = min(with_rob, key=lambda r: (r.robustness, r.kind, r.index, r.task)) if with_rob else None
+        out[req.uid] = Outcome(req.uid, own, why, own, runs, checks, worst,
+                               plots.get(worst.unit_key) if worst else None)
+    # parents: derive from children (leaves first), then mark ancestors of failures
+    def derive(uid, seen=()):
+        o = out[uid]
+        kids = reqs.children(uid)
+        if not kids or uid in seen:
+            return o.verdict
+        kv = {k: derive(k, seen + (uid,)) for k in kids}
+        if reqs[uid].criterion is None and not o.checks:
+            vals = list(kv.values())
+            if FAIL in vals:
+                o.verdict, o.reason = FAIL, "child fails: " + ", ".join(k for k, v in kv.items() if v == FAIL)
+            elif all(v == PASS for v in vals):
+                o.verdict, o.reason = PASS, "all children pass: " + ", ".join(kv)
+            elif all(v == NOT_RUN for v in vals):
+                o.verdict, o.reason = NOT_RUN, "no child has evidence"
+            else:
+                o.verdict = INCONCLUSIVE
+                o.reason = "children not all verified: " + ", ".join(f"{k} {v}" for k, v in kv.items() if v != PASS)
+        return o.verdict
+
+    for uid in out:
+        derive(uid)
+    for uid, o in out.items():
+        if o.verdict == FAIL:
+            for anc in reqs.ancestors(uid):
+                a = out[anc]
+                if uid not in a.marked_by:
+                    a.marked_by.append(uid)
+                if a.verdict != FAIL:
+                    a.verdict = FAIL
+                    a.reason = f"descendant fails: {uid}" + (f" (own evidence: {a.own_verdict})" if a.own_verdict != NOT_RUN else "")
+    return out
+
+
+def _criteria(reqs: RequirementSet) -> dict:
+    return {r.uid: r.criterion for r in reqs if r.criterion is not None}
+
+
+def run_campaign(reqs: RequirementSet, runner, *, seed: int = 0, quick: bool = False,
+                 executor: Executor | None = None, fmu_dir=None, only=None, progress=None,
+                 checks: dict | None = None, extra_runners: dict | None = None) -> Campaign:
+    """Plan, run and judge a campaign.
+
+    Parameters
+    ----------
+    reqs : RequirementSet
+    runner : callable(Scenario) -> Trace
+        The main runner (picklable for process pools): :class:`CosimRunner` in production, a fake
+        in tests.
+    seed : int
+    quick : bool
+    executor : Executor, optional
+        Default: :class:`SerialExecutor`.
+    fmu_dir : path, optional
+        Given to the non-trace checks.
+    only : iterable of str, optional
+        Restrict to these uids (and their ancestors are still judged from them).
+    progress : callable(done, total, unit), optional
+        Called after each unit finishes.
+    checks : dict, optional
+        Check name -> function(fmu_dir) -> (verdict, detail), overriding :data:`CHECKS`.
+    extra_runners : dict, optional
+        Runner name -> callable, e.g. ``{"inprocess": ...}`` for variants.
+    """
+    t0 = time.perf_counter()
+    units = plan_campaign(reqs, seed=seed, quick=quick, only=only)
+    runners = {"main": runner}
+    runners.update(extra_runners or {})
+    crit = _criteria(reqs)
+    results: dict = {}
+    ex = executor or SerialExecutor()
+    done = 0
+    for i, res in ex.map_unordered(run_unit, units, runners, crit):
+        results[units[i].key] = res
+        done += 1
+        if progress:
+            progress(done, len(units), units[i])
+    runs_by_uid: dict = {}
+    plots = {}
+    unit_walls = {}
+    sim = 0.0
+    for u in units:
+        res = results[u.key]
+        plots[u.key] = res["plot"]
+        unit_walls[u.key] = res["wall_s"]
+        sim += res["sim_s"] * (1 + len(u.variants))
+        sc_dict = u.scenario.to_dict()
+        for ev, mr in zip(u.evaluations, res["results"]):
+            d = dict(sc_dict)
+            d["name"] = f"{ev.uid}-{ev.kind}{ev.index}-task{ev.task}-{ev.controller}"
+            d["seed"] = ev.seed
+            runs_by_uid.setdefault(ev.uid, []).append(RunRecord(
+                ev.uid, ev.kind, ev.index, ev.task, ev.controller, dict(ev.point), ev.seed, d, mr,
+                u.key, res["status"]))
+    checks_by_uid = {}
+    for req in reqs:
+        if only and req.uid not in only:
+            continue
+        if req.checks:
+            checks_by_uid[req.uid] = [_run_check(c, fmu_dir, checks) for c in req.checks]
+    outcomes = aggregate(reqs, runs_by_uid, checks_by_uid, plots)
+    return Campaign(outcomes, seed, quick, len(units), sim, time.perf_counter() - t0, unit_walls)
+
+
+def evaluate_point(req: Requirement, point: dict, runner, *, task=None, controller=None,
+                   extra_runners=None) -> MonitorResult:
+    """Robustness of one requirement at one envelope point (the falsification objective).
+
+    Runs the point under the given (or the plan's first) task and controller, with the
+    requirement's variants, and evaluates its criterion.
+    """
+    if req.plan is None or not req.plan.pairs or req.criterion is None:
+        raise FreeswingInputError(f"{req.file}: requirement {req.uid}: field 'scenarios': nothing to evaluate")
+    t0, c0 = req.plan.pairs[0]
+    task, controller = task or t0, controller or c0
+    full = dict(req.plan.nominal, **point)
+    sc = scenario_for(req, task, controller, full, name=f"{req.uid}-point")
+    variants = tuple((vn, scenario_for(req, task, controller, full, name=f"{req.uid}-point-{vn}", variant=v),
+                      v.get("runner", "main")) for vn, v in sorted(req.plan.variants.items()))
+    unit = Unit("point", sc, variants, [Evaluation(req.uid, "point", 0, task, controller, (), 0)])
+    runners = {"main": runner}
+    runners.update(extra_runners or {})
+    res = run_unit(unit, runners, {req.uid: req.criterion})
+    r = res["results"][0]
+    mr = MonitorResult(r["verdict"])
+    for k, v in r.items():
+        if isinstance(v, str) and v in ("inf", "-inf"):
+            v = float(v)
+        setattr(mr, k, v)
+    return mr

@@ -1,0 +1,609 @@
+"""The verification report: index.html, evidence/<uid>.json, junit.xml, matrix.csv, plots.
+
+Layout of the report directory (verification.md §4)::
+
+    index.html                 summary, verification matrix, one section per requirement
+    evidence/<uid>.json        the evidence record: verdict, worst case, runs, provenance
+    counterexamples/<uid>-<k>.toml   failing scenarios, runnable with `freeswing simulate`
+    plots/<uid>.png            the worst run of each requirement
+    junit.xml                  one testcase per requirement (properties uid, verdict, robustness)
+    matrix.csv                 the matrix as a table
+
+The directory is written atomically: everything goes to a temporary sibling directory first,
+which then replaces the old report in two renames, so an existing report is never left
+half-overwritten. Requirement text is HTML-escaped (Jinja2 autoescape). Evidence files hold
+nothing that depends on the executor or the worker count (no wall times); ``generated_at`` is
+the only timestamp.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import hashlib
+import io
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from .monitors import FAIL, INCONCLUSIVE, NOT_RUN, PASS, VERDICTS
+from .requirements import METHODS, RequirementSet
+from .scenario import TASK_NAMES
+
+__all__ = [
+    "write_report", "provenance", "evidence_record", "is_stale", "load_falsification",
+    "toml_dumps", "atomic_directory", "fmt_robustness", "EVIDENCE_SCHEMA",
+]
+
+EVIDENCE_SCHEMA = "freeswing-evidence/1"
+_TEMPLATES = Path(__file__).parent / "templates"
+_PACKAGES = ("numpy", "scipy", "mujoco", "rtamt", "fmpy", "pythonfmu", "hypothesis", "jinja2",
+             "matplotlib", "rich", "control")
+_REPO = Path(__file__).resolve().parents[1]
+
+
+# ============================================================================ provenance
+def _git(*args) -> str | None:
+    try:
+        r = subprocess.run(["git", *args], cwd=_REPO, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() if r.returncode == 0 else None
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def provenance(fmu_dir=None, seed: int = 0, quick: bool = False, runner: str = "cosim") -> dict:
+    """Where the evidence comes from: git commit, FMU hashes, package versions, seed, mode."""
+    from importlib import metadata
+    versions = {"python": sys.version.split()[0]}
+    for p in _PACKAGES:
+        try:
+            versions[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            versions[p] = None
+    fmus = {}
+    if fmu_dir and Path(fmu_dir).is_dir():
+        for f in sorted(Path(fmu_dir).glob("*.fmu")):
+            fmus[f.name] = _sha256(f)
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return {
+        "git_commit": _git("rev-parse", "HEAD"),
+        "git_dirty": bool(status) if status is not None else None,
+        "fmu_sha256": fmus,
+        "packages": versions,
+        "seed": int(seed),
+        "mode": "quick" if quick else "default",
+        "runner": runner,
+    }
+
+
+# ============================================================================ formatting
+def _num(x):
+    if x is None:
+        return None
+    if isinstance(x, str):
+        return float(x)
+    return float(x)
+
+
+def _g(x, digits=3) -> str:
+    x = _num(x)
+    if x is None:
+        return "—"
+    if not math.isfinite(x):
+        return "∞" if x > 0 else "−∞"
+    if x == 0:
+        return "0"
+    a = abs(x)
+    if 1e-3 <= a < 1e5:
+        s = f"{x:.{digits}g}"
+    else:
+        s = f"{x:.{digits - 1}e}"
+    return s.replace("-", "−")
+
+
+def fmt_robustness(rob, unit, bound) -> tuple:
+    """(value text, % of bound text)."""
+    r = _num(rob)
+    if r is None:
+        return "—", "—"
+    u = "" if unit in ("1", None) else f" {unit}"
+    val = _g(r) + u
+    b = _num(bound)
+    if b is None or b == 0 or not math.isfinite(r):
+        return val, "—"
+    return val, f"{_g(100.0 * r / abs(b), 3)} %"
+
+
+def _fmt_margin(o) -> str:
+    w = o.worst
+    if w is None:
+        return "—"
+    tm = w.result.get("time_margin_s")
+    if tm is not None:
+        v = _num(tm)
+        return ("+" if v >= 0 else "") + _g(v) + " s"
+    if w.result.get("first_violation_s") is not None:
+        return f"violated at {_g(w.result['first_violation_s'])} s"
+    return "—"
+
+
+def _point_text(point: dict) -> str:
+    parts = []
+    for k, v in sorted(point.items()):
+        parts.append(f"{k}={_g(v, 4)}")
+    return ", ".join(parts) or "nominal"
+
+
+# ============================================================================ TOML writer
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml_key(k: str) -> str:
+    import re
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
+
+
+def toml_dumps(d: dict, header: str = "") -> str:
+    """A small TOML writer for scenario dicts (scalars and arrays first, then tables)."""
+    lines = [f"# {ln}" for ln in header.splitlines()] if header else []
+    tables = {k: v for k, v in d.items() if isinstance(v, dict)}
+    for k, v in d.items():
+        if not isinstance(v, dict):
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+    for k, v in tables.items():
+        lines.append("")
+        lines.append(f"[{_toml_key(k)}]")
+        for kk, vv in v.items():
+            lines.append(f"{_toml_key(kk)} = {_toml_value(vv)}")
+    return "\n".join(lines) + "\n"
+
+
+# ============================================================================ evidence
+def is_stale(evidence: dict, req) -> bool:
+    """True when the evidence was produced for a different version of the requirement."""
+    return evidence.get("fingerprint") != req.fingerprint
+
+
+def load_falsification(directory, reqs: RequirementSet) -> dict:
+    """Falsification evidence (``<directory>/<uid>.json``, issue 6) by uid, with a ``stale`` flag."""
+    out = {}
+    d = Path(directory) if directory else None
+    if not d or not d.is_dir():
+        return out
+    for req in reqs:
+        f = d / f"{req.uid}.json"
+        if f.is_file():
+            try:
+                ev = json.loads(f.read_text())
+            except (OSError, ValueError):
+                continue
+            ev["stale"] = is_stale(ev, req)
+            out[req.uid] = ev
+    return out
+
+
+def _criterion_dict(req) -> dict | None:
+    c = req.criterion
+    if c is None:
+        return None
+    acc = req.acceptance
+    return {"formula": acc.get("formula"), "formula_substituted": c.formula, "params": acc.get("params", {}),
+            "signals": {v: str(r) for v, r in c.signals}, "horizon_min_s": c.horizon_min_s,
+            "sample_s": c.sample_s, "unit": c.unit, "bound": c.bound, "tolerance": c.tolerance}
+
+
+def _stats(o) -> dict:
+    c = o.counts
+    sampled = [r for r in o.runs if r.kind == "sample"]
+    sf = sum(r.verdict == FAIL for r in sampled)
+    from .campaign import violation_upper_bound
+    return {"runs": len(o.runs), "pass": c.get(PASS, 0), "fail": c.get(FAIL, 0),
+            "inconclusive": c.get(INCONCLUSIVE, 0), "sampled": len(sampled), "sampled_failures": sf,
+            "violation_upper_95": violation_upper_bound(len(sampled), sf)}
+
+
+def evidence_record(req, o, reqs, prov: dict, cex_files: dict, generated_at: str,
+                    reproduce: dict, previous: dict | None = None) -> dict:
+    """The JSON evidence record of one requirement."""
+    rec = {
+        "schema": EVIDENCE_SCHEMA,
+        "uid": req.uid, "title": req.title, "file": req.file, "level": req.level,
+        "method": list(req.method), "status": req.status, "parents": list(req.parents),
+        "children": reqs.children(req.uid), "fingerprint": req.fingerprint,
+        "verdict": o.verdict, "own_verdict": o.own_verdict, "reason": o.reason,
+        "marked_by": list(o.marked_by),
+        "criterion": _criterion_dict(req),
+        "envelope": {k: list(v) for k, v in req.envelope.items()},
+        "statistics": _stats(o),
+        "worst": o.worst.to_dict() if o.worst else None,
+        "counterexamples": [dict(r.to_dict(), scenario_file=cex_files.get(id(r)), reproduce=reproduce.get(id(r)))
+                            for r in o.counterexamples],
+        "checks": o.checks,
+        "runs": [r.to_dict() for r in o.runs],
+        "provenance": dict(prov, requirement_fingerprint=req.fingerprint),
+        "generated_at": generated_at,
+    }
+    if previous is not None:
+        rec["previous"] = {"fingerprint": previous.get("fingerprint"),
+                           "verdict": previous.get("verdict"),
+                           "generated_at": previous.get("generated_at"),
+                           "stale": previous.get("fingerprint") != req.fingerprint}
+    return rec
+
+
+# ============================================================================ plots
+def _plot(req, o, path: Path) -> bool:
+    data = o.worst_plot
+    if not data or "t" not in data:
+        return False
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    t = np.asarray(data["t"])
+    fig, axs = plt.subplots(2, 2, figsize=(11, 6.2), sharex=True, dpi=100)
+    fig.patch.set_facecolor("white")
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ax = axs[0, 0]
+    if "passive_q_deg" in data:
+        q = np.asarray(data["passive_q_deg"])
+        for i, j in enumerate(data.get("passive_joints", [])):
+            c = colors[i % len(colors)]
+            ax.plot(t, q[:, i], color=c, lw=1.4, label=f"joint {j}")
+            if i < len(data.get("target_deg", [])):
+                ax.axhline(data["target_deg"][i], color=c, ls="--", lw=0.9, alpha=0.8)
+        ax.legend(fontsize=8, loc="best", frameon=False)
+    ax.set_title("passive joint angles (deg; dashed: target)", fontsize=10)
+    ax = axs[0, 1]
+    if "s" in data:
+        s = np.asarray(data["s"])
+        for i in range(s.shape[1]):
+            ax.plot(t, s[:, i], lw=1.1, label=f"s{i + 1}")
+        ax.legend(fontsize=8, loc="best", frameon=False, ncol=2)
+        a = np.abs(s[np.isfinite(s)])
+        if a.size and a.max() > 1e3 * max(np.median(a), 1e-12):
+            ax.set_yscale("symlog", linthresh=max(1e-9, float(np.median(a))))
+    ax.set_title("sliding variables s (rad/s)", fontsize=10)
+    ax = axs[1, 0]
+    if "tau_active" in data:
+        tau = np.asarray(data["tau_active"])
+        for i, j in enumerate(data.get("active_joints", [])):
+            ax.plot(t, tau[:, i], lw=1.0, label=f"joint {j}")
+        ax.legend(fontsize=7, loc="best", frameon=False, ncol=3)
+        c = req.criterion
+        if c is not None and c.unit == "N.m" and c.bound and tau.size:
+            for sgn in (1, -1):
+                side = np.max(sgn * tau)
+                if side > 0.3 * c.bound:   # show the rating on the side(s) the torque goes
+                    ax.axhline(sgn * c.bound, color="#cf222e", ls=":", lw=1.2, label="rating" if sgn > 0 else None)
+        if tau.size and np.max(np.abs(tau)) > 50 * max(1e-9, np.percentile(np.abs(tau), 95)):
+            ax.set_yscale("symlog", linthresh=max(1e-6, float(np.percentile(np.abs(tau), 95))))
+    ax.set_title("active joint torques (N·m)", fontsize=10)
+    ax.set_xlabel("time (s)")
+    ax = axs[1, 1]
+    if "base_att_err_deg" in data:
+        b = np.asarray(data["base_att_err_deg"])
+        for i, lab in enumerate("xyz"):
+            ax.plot(t, b[:, i], lw=1.1, label=lab)
+        ax.plot(t, np.linalg.norm(b, axis=1), color="k", lw=1.4, label="angle")
+        ax.legend(fontsize=8, loc="best", frameon=False, ncol=4)
+    ax.set_title("base attitude deviation (deg)", fontsize=10)
+    ax.set_xlabel("time (s)")
+    for a in axs.flat:
+        a.grid(True, alpha=0.3)
+        a.tick_params(labelsize=8)
+        a.margins(x=0)
+    w = o.worst
+    rob, pct = fmt_robustness(w.robustness if w else None, req.criterion.unit if req.criterion else "1",
+                              req.criterion.bound if req.criterion else None)
+    fig.suptitle(f"{req.uid} — worst run: {w.kind} {w.index}, {TASK_NAMES.get(w.task, w.task)}, {w.controller}"
+                 f" — robustness {rob}", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path, format="png")
+    plt.close(fig)
+    return True
+
+
+# ============================================================================ junit, csv
+def _junit(reqs, outcomes, walls: dict) -> bytes:
+    counts = {v: 0 for v in VERDICTS}
+    for o in outcomes.values():
+        counts[o.verdict] += 1
+    suite = ET.Element("testsuite", name="freeswing-verify", tests=str(len(outcomes)),
+                       failures=str(counts[FAIL]), errors=str(counts[INCONCLUSIVE]),
+                       skipped=str(counts[NOT_RUN]))
+    for req in reqs:
+        o = outcomes[req.uid]
+        tc = ET.SubElement(suite, "testcase", classname=f"requirements.{Path(req.file).stem}",
+                           name=f"{req.uid}: {req.title}", time=f"{walls.get(req.uid, 0.0):.3f}")
+        props = ET.SubElement(tc, "properties")
+        rob = o.worst.robustness if o.worst else None
+        for k, v in (("uid", req.uid), ("verdict", o.verdict),
+                     ("robustness", "" if rob is None else repr(float(rob))),
+                     ("unit", req.criterion.unit if req.criterion else ""),
+                     ("runs", str(len(o.runs))), ("fingerprint", req.fingerprint)):
+            ET.SubElement(props, "property", name=k, value=v)
+        if o.verdict == FAIL:
+            ET.SubElement(tc, "failure", message=o.reason, type="FAIL").text = o.reason
+        elif o.verdict == INCONCLUSIVE:
+            ET.SubElement(tc, "error", message=o.reason, type="INCONCLUSIVE").text = o.reason
+        elif o.verdict == NOT_RUN:
+            ET.SubElement(tc, "skipped", message=f"NOT-RUN: {o.reason}")
+    root = ET.Element("testsuites")
+    root.append(suite)
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+_CSV_COLS = ["uid", "title", "level", "method", "parents", "verdict", "own_verdict", "runs", "pass",
+             "fail", "inconclusive", "worst_robustness", "unit", "pct_of_bound", "settle_time_s",
+             "time_margin_s", "first_violation_s", "violation_upper_95", "evidence", "fingerprint"]
+
+
+def _matrix_rows(reqs, outcomes) -> list:
+    rows = []
+    for req in reqs:
+        o = outcomes[req.uid]
+        st = _stats(o)
+        w = o.worst
+        rob = w.robustness if w else None
+        b = req.criterion.bound if req.criterion else None
+        pct = (100.0 * rob / abs(b)) if (rob is not None and b and math.isfinite(rob)) else None
+        rows.append({
+            "uid": req.uid, "title": req.title, "level": req.level, "method": "".join(req.method),
+            "parents": " ".join(req.parents), "verdict": o.verdict, "own_verdict": o.own_verdict,
+            "runs": st["runs"], "pass": st["pass"], "fail": st["fail"], "inconclusive": st["inconclusive"],
+            "worst_robustness": "" if rob is None else repr(float(rob)),
+            "unit": req.criterion.unit if req.criterion else "",
+            "pct_of_bound": "" if pct is None else f"{pct:.6g}",
+            "settle_time_s": "" if not w or w.result.get("settle_time_s") is None else repr(_num(w.result["settle_time_s"])),
+            "time_margin_s": "" if not w or w.result.get("time_margin_s") is None else repr(_num(w.result["time_margin_s"])),
+            "first_violation_s": "" if not w or w.result.get("first_violation_s") is None else repr(_num(w.result["first_violation_s"])),
+            "violation_upper_95": "" if st["violation_upper_95"] is None else f"{st['violation_upper_95']:.4g}",
+            "evidence": f"evidence/{req.uid}.json", "fingerprint": req.fingerprint,
+        })
+    return rows
+
+
+def _csv(rows) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=_CSV_COLS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow(r)
+    return buf.getvalue()
+
+
+# ============================================================================ atomic dir
+class atomic_directory:
+    """Context manager: yields a temporary directory beside ``target``; on success it replaces
+    ``target`` (rename old away, rename new in, delete old); on error it is deleted and
+    ``target`` is left exactly as it was."""
+
+    def __init__(self, target):
+        self.target = Path(target)
+        self.tmp = None
+
+    def __enter__(self) -> Path:
+        parent = self.target.parent
+        parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = parent / f".{self.target.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        self.tmp.mkdir()
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            return False
+        old = None
+        if self.target.exists():
+            old = self.target.parent / f".{self.target.name}.old-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+            os.rename(self.target, old)
+        try:
+            os.rename(self.tmp, self.target)
+        except OSError:
+            if old is not None:
+                os.rename(old, self.target)
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        return False
+
+
+# ============================================================================ HTML
+def _env():
+    import jinja2
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)),
+                             autoescape=jinja2.select_autoescape(["html", "j2", "html.j2"], default=True),
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env.filters["g"] = _g
+    return env
+
+
+def _previous_evidence(out_dir: Path) -> dict:
+    prev = {}
+    d = out_dir / "evidence"
+    if d.is_dir():
+        for f in d.glob("*.json"):
+            try:
+                ev = json.loads(f.read_text())
+                prev[ev.get("uid", f.stem)] = ev
+            except (OSError, ValueError):
+                pass
+    return prev
+
+
+def write_report(out_dir, reqs: RequirementSet, campaign, prov: dict, *, command: str = "",
+                 falsification: dict | None = None, requirements_dir: str | None = None,
+                 wall_info: dict | None = None) -> Path:
+    """Write the whole report to ``out_dir`` atomically; returns the directory.
+
+    Parameters
+    ----------
+    out_dir : path
+    reqs : RequirementSet
+    campaign : verification.campaign.Campaign
+    prov : dict
+        From :func:`provenance`.
+    command : str
+        The command line that produced it (shown in the report).
+    falsification : dict, optional
+        uid -> falsification evidence (from :func:`load_falsification`).
+    requirements_dir : str, optional
+        For the reproduce commands.
+    wall_info : dict, optional
+        Timing shown in the HTML only (never in evidence).
+    """
+    out_dir = Path(out_dir)
+    outcomes = campaign.outcomes
+    previous = _previous_evidence(out_dir)
+    generated_at = _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat()
+    falsification = falsification or {}
+    rq = f" --requirements {requirements_dir}" if requirements_dir else ""
+    with atomic_directory(out_dir) as tmp:
+        (tmp / "evidence").mkdir()
+        (tmp / "plots").mkdir()
+        cex_files, reproduce, per_req = {}, {}, []
+        for req in reqs:
+            o = outcomes[req.uid]
+            cexs = []
+            for k, r in enumerate(o.counterexamples, start=1):
+                rel = f"counterexamples/{req.uid}-{k}.toml"
+                (tmp / "counterexamples").mkdir(exist_ok=True)
+                header = (f"counterexample {k} of {req.uid} ({req.title})\n"
+                          f"{r.kind} {r.index}, {TASK_NAMES.get(r.task, r.task)}, {r.controller}; "
+                          f"robustness {r.robustness!r} {req.criterion.unit}\n"
+                          f"envelope point: {_point_text(r.point)}")
+                (tmp / rel).write_text(toml_dumps(r.scenario, header))
+                final = out_dir / rel
+                cex_files[id(r)] = rel
+                reproduce[id(r)] = {
+                    "simulate": f"freeswing simulate {final}",
+                    "replay": f"python -m verification.verify replay {req.uid} {final}{rq}",
+                }
+                cexs.append((k, r, rel, reproduce[id(r)]))
+            plot_rel = None
+            if o.worst is not None and _plot(req, o, tmp / "plots" / f"{req.uid}.png"):
+                plot_rel = f"plots/{req.uid}.png"
+            rec = evidence_record(req, o, reqs, prov, cex_files, generated_at, reproduce,
+                                  previous.get(req.uid))
+            (tmp / "evidence" / f"{req.uid}.json").write_text(json.dumps(rec, indent=1, sort_keys=False) + "\n")
+            per_req.append((req, o, cexs, plot_rel, rec))
+        rows = _matrix_rows(reqs, outcomes)
+        (tmp / "matrix.csv").write_text(_csv(rows))
+        walls = {}
+        for req in reqs:
+            o = outcomes[req.uid]
+            walls[req.uid] = sum(campaign.unit_walls.get(k, 0.0) for k in {r.unit_key for r in o.runs})
+        (tmp / "junit.xml").write_bytes(_junit(reqs, outcomes, walls))
+        html_text = _render_html(reqs, campaign, per_req, rows, prov, generated_at, command,
+                                 falsification, wall_info or {})
+        (tmp / "index.html").write_text(html_text)
+    return out_dir
+
+
+def _render_html(reqs, campaign, per_req, rows, prov, generated_at, command, falsification, wall_info) -> str:
+    outcomes = campaign.outcomes
+    counts = {v: 0 for v in VERDICTS}
+    for o in outcomes.values():
+        counts[o.verdict] += 1
+    n = len(outcomes)
+    with_evidence = sum(1 for o in outcomes.values() if o.verdict != NOT_RUN)
+    leaves = [r for r in reqs if r.criterion is not None or r.checks]
+    leaves_run = sum(1 for r in leaves if outcomes[r.uid].runs or outcomes[r.uid].checks)
+    total_runs = sum(len(o.runs) for o in outcomes.values())
+    matrix = []
+    for req, row in zip(reqs, rows):
+        o = outcomes[req.uid]
+        w = o.worst
+        rob, pct = fmt_robustness(w.robustness if w else None, req.criterion.unit if req.criterion else "1",
+                                  req.criterion.bound if req.criterion else None)
+        st = _stats(o)
+        ev_parts = []
+        if o.runs:
+            kinds = {}
+            for r in o.runs:
+                kinds[r.kind] = kinds.get(r.kind, 0) + 1
+            ev_parts.append(", ".join(f"{v} {k}" for k, v in kinds.items()))
+        if o.checks:
+            ev_parts.append(", ".join(c["name"] for c in o.checks))
+        if req.criterion is None and not o.checks:
+            kids = reqs.children(req.uid)
+            ev_parts.append(("children: " + ", ".join(kids)) if kids else "none")
+        fz = falsification.get(req.uid)
+        matrix.append({
+            "uid": req.uid, "title": req.title, "method": list(req.method),
+            "method_title": ", ".join(METHODS[m] for m in req.method), "level": req.level,
+            "evidence": "; ".join(ev_parts) or "—", "runs": st["runs"], "fails": st["fail"],
+            "inconclusive": st["inconclusive"], "robustness": rob, "pct": pct,
+            "margin": _fmt_margin(o), "verdict": o.verdict, "own_verdict": o.own_verdict,
+            "marked": bool(o.marked_by), "reason": o.reason, "depth": len(reqs.ancestors(req.uid)),
+            "falsification": fz,
+        })
+    sections = []
+    for req, o, cexs, plot_rel, rec in per_req:
+        c = req.criterion
+        runs = []
+        for r in o.runs:
+            rr, rp = fmt_robustness(r.robustness, c.unit if c else "1", c.bound if c else None)
+            res = r.result
+            runs.append({"kind": r.kind, "index": r.index, "task": TASK_NAMES.get(r.task, r.task),
+                         "controller": r.controller, "point": _point_text(r.point), "rob": rr, "pct": rp,
+                         "settle": _g(res.get("settle_time_s")) if res.get("settle_time_s") is not None else "—",
+                         "margin": (_g(res.get("time_margin_s")) + " s") if res.get("time_margin_s") is not None else "—",
+                         "viol": (_g(res.get("first_violation_s")) + " s") if res.get("first_violation_s") is not None else "—",
+                         "verdict": r.verdict, "reason": res.get("reason", ""), "worst": r is o.worst})
+        sections.append({
+            "req": req, "o": o, "runs": runs, "plot": plot_rel, "stats": rec["statistics"],
+            "criterion": rec["criterion"], "children": reqs.children(req.uid),
+            "envelope": [(k, v[0], v[1]) for k, v in sorted(req.envelope.items())],
+            "nominal": _point_text(req.plan.nominal) if req.plan else "",
+            "plan": req.plan, "tasks": [TASK_NAMES[t] for t in req.plan.tasks] if req.plan else [],
+            "cexs": [{"k": k, "rob": fmt_robustness(r.robustness, c.unit, c.bound)[0], "file": rel,
+                      "cmd": cmd, "point": _point_text(r.point), "task": TASK_NAMES.get(r.task, r.task),
+                      "controller": r.controller, "kind": r.kind, "index": r.index}
+                     for k, r, rel, cmd in cexs],
+            "falsification": falsification.get(req.uid),
+            "previous": rec.get("previous"),
+        })
+    tmpl = _env().get_template("index.html.j2")
+    return tmpl.render(
+        counts=counts, n=n, with_evidence=with_evidence, leaves=len(leaves), leaves_run=leaves_run,
+        total_runs=total_runs, n_units=campaign.n_units, matrix=matrix, sections=sections, prov=prov,
+        generated_at=generated_at, command=command, campaign=campaign, wall=wall_info,
+        verdicts=VERDICTS, methods=METHODS, sim_hours=campaign.sim_seconds / 3600.0,
+    )
+

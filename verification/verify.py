@@ -1,0 +1,247 @@
+"""``freeswing verify``: every requirement, its campaigns, the report.
+
+::
+
+    freeswing verify [--quick] [--workers N] [--requirements DIR] [--out DIR] [--strict] [--seed S]
+
+1. load and validate every requirement file (bad input: one line, exit 2, nothing written);
+2. build the FMUs, or reuse them from the content-hash cache (``verification.fmu_build``);
+3. run per requirement the nominal scenarios, its pinned counterexamples and a seeded i.i.d.
+   sample of its envelope on the FMU co-simulation, on a local process pool with a progress bar;
+4. write the report (``index.html``, ``evidence/``, ``junit.xml``, ``matrix.csv``) atomically.
+
+Exit code 0 when it ran, whatever the verdicts; 1 when a requirement FAILs and ``--strict`` is
+given; 2 on bad input (raised as :class:`FreeswingInputError`, mapped by ``verification.cli``).
+
+Counterexamples are replayed with::
+
+    python -m verification.verify replay UID path/to/counterexample.toml [--requirements DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from .campaign import CosimRunner, InprocessRunner, make_executor, run_campaign, run_unit, Unit, Evaluation
+from .errors import FreeswingInputError
+from .monitors import FAIL, INCONCLUSIVE, NOT_RUN, PASS, MonitorResult
+from .report import load_falsification, provenance, write_report
+from .requirements import load_requirements
+from .scenario import load_scenario
+
+__all__ = ["cli_main", "run_verify", "replay", "add_arguments", "main"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The verify options (the same as ``verification.cli`` declares)."""
+    p.add_argument("--quick", action="store_true", help="reduced campaign (about a minute on 2 cores)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    p.add_argument("--requirements", default=None, help="requirements directory")
+    p.add_argument("--out", default="out/verify", help="report directory (default: out/verify)")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed (default: 0)")
+    p.add_argument("--strict", action="store_true", help="exit 1 when a requirement FAILs")
+    p.add_argument("--only", action="append", default=None, metavar="UID",
+                   help="verify only this requirement (repeatable)")
+    return p
+
+
+def _options(args):
+    if args is None or isinstance(args, (list, tuple)):
+        return add_arguments(argparse.ArgumentParser(prog="freeswing verify")).parse_args(args or [])
+    return args
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise FreeswingInputError(f"--out {out}: is a file; allowed: a directory (created if missing)")
+    parent = out.resolve().parent
+    probe = parent
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK):
+        raise FreeswingInputError(f"--out {out}: {probe} is not writable")
+
+
+class _Bar:
+    """A rich progress bar on stderr (a plain line per unit when stderr is not a terminal)."""
+
+    def __init__(self, total: int, enabled: bool = True):
+        self.total = total
+        self.enabled = enabled and total > 0
+        self._p = None
+        self._t0 = time.perf_counter()
+        if not self.enabled:
+            return
+        from rich.console import Console
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn,
+                                   TimeElapsedColumn, TimeRemainingColumn)
+        console = Console(stderr=True)
+        self._tty = console.is_terminal
+        if self._tty:
+            self._p = Progress(SpinnerColumn(), TextColumn("[bold]verify[/]"), BarColumn(), MofNCompleteColumn(),
+                               TextColumn("{task.fields[last]}", style="dim"), TimeElapsedColumn(),
+                               TextColumn("eta"), TimeRemainingColumn(), console=console)
+            self._task = self._p.add_task("runs", total=total, last="")
+            self._p.start()
+
+    def __call__(self, done, total, unit):
+        if not self.enabled:
+            return
+        if self._p is not None:
+            self._p.update(self._task, completed=done, last=unit.scenario.name[:48])
+        else:
+            print(f"freeswing verify: {done}/{total} {unit.scenario.name} "
+                  f"({time.perf_counter() - self._t0:.0f} s)", file=sys.stderr, flush=True)
+
+    def close(self):
+        if self._p is not None:
+            self._p.stop()
+
+
+def run_verify(reqs, out, runner, *, seed=0, quick=False, workers=1, scheduler=None, only=None,
+               fmu_dir=None, progress=False, command="", requirements_dir=None, extra_runners=None,
+               checks=None, runner_name="cosim"):
+    """Run a campaign and write its report; returns the Campaign (tests call this directly)."""
+    from .campaign import plan_campaign
+    t0 = time.perf_counter()
+    n_units = len(plan_campaign(reqs, seed=seed, quick=quick, only=only))
+    bar = _Bar(n_units, enabled=progress)
+    try:
+        with make_executor(workers, scheduler) as ex:
+            camp = run_campaign(reqs, runner, seed=seed, quick=quick, executor=ex, fmu_dir=fmu_dir,
+                                only=only, progress=bar, checks=checks, extra_runners=extra_runners)
+    finally:
+        bar.close()
+    prov = provenance(fmu_dir, seed, quick, runner_name)
+    out = Path(out)
+    fals = load_falsification(out.parent / "falsify", reqs)
+    write_report(out, reqs, camp, prov, command=command, falsification=fals,
+                 requirements_dir=requirements_dir,
+                 wall_info={"wall_s": time.perf_counter() - t0, "workers": getattr(ex, "workers", workers)})
+    return camp
+
+
+def _summary(reqs, camp, out, wall) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from .report import fmt_robustness
+    style = {PASS: "green", FAIL: "bold red", INCONCLUSIVE: "yellow", NOT_RUN: "dim"}
+    t = Table(title=f"freeswing verify — {len(reqs)} requirements, {camp.n_units} scenarios, {wall:.0f} s",
+              title_justify="left")
+    for col in ("uid", "verdict", "runs", "worst robustness", "% bound"):
+        t.add_column(col, justify="right" if col in ("runs", "worst robustness", "% bound") else "left")
+    for req in reqs:
+        o = camp.outcomes[req.uid]
+        c = req.criterion
+        rob, pct = fmt_robustness(o.worst.robustness if o.worst else None, c.unit if c else "1",
+                                  c.bound if c else None)
+        t.add_row(req.uid, f"[{style[o.verdict]}]{o.verdict}[/]", str(len(o.runs)), rob, pct)
+    con = Console()
+    con.print(t)
+    con.print(f"report: {out / 'index.html'}")
+
+
+def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
+    """``freeswing verify``; returns the exit code (0 ran, 1 FAIL with --strict).
+
+    Parameters
+    ----------
+    args : argparse.Namespace or list of str
+    runner : callable(Scenario) -> Trace, optional
+        Replace the FMU co-simulation (tests); then no FMU is built.
+
+    Raises
+    ------
+    FreeswingInputError
+        Bad input (requirements, options): the CLI maps it to exit code 2.
+    """
+    o = _options(args)
+    t0 = time.perf_counter()
+    workers = getattr(o, "workers", None)
+    if workers is not None and workers < 1:
+        raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
+    seed = int(getattr(o, "seed", 0) or 0)
+    if seed < 0:
+        raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
+    out = Path(getattr(o, "out", None) or "out/verify")
+    _check_out(out)
+    req_dir = getattr(o, "requirements", None)
+    reqs = load_requirements(req_dir)
+    only = getattr(o, "only", None)
+    for uid in only or []:
+        if uid not in reqs:
+            raise FreeswingInputError(f"--only {uid}: unknown requirement; allowed: {', '.join(reqs.uids)}")
+    fmu_dir, runner_name = None, "custom"
+    if runner is None:
+        from .fmu_build import build_fmus
+        build = build_fmus(progress=sys.stderr.isatty())
+        fmu_dir = build.directory
+        runner, runner_name = CosimRunner(fmu_dir), "cosim"
+    argv = ["freeswing", "verify"] + (sys.argv[2:] if isinstance(args, argparse.Namespace) else list(args or []))
+    camp = run_verify(reqs, out, runner, seed=seed, quick=bool(getattr(o, "quick", False)), workers=workers,
+                      scheduler=getattr(o, "scheduler", None), only=only, fmu_dir=fmu_dir,
+                      progress=True, command=shlex.join(argv), requirements_dir=req_dir,
+                      extra_runners=extra_runners, checks=checks, runner_name=runner_name)
+    _summary(reqs, camp, out, time.perf_counter() - t0)
+    failed = any(oc.verdict == FAIL for oc in camp.outcomes.values())
+    return 1 if (failed and getattr(o, "strict", False)) else 0
+
+
+# ============================================================================ replay
+def replay(uid: str, scenario_path, requirements_dir=None, runner=None, extra_runners=None) -> MonitorResult:
+    """Re-run a (counterexample) scenario file and evaluate requirement ``uid`` on it."""
+    reqs = load_requirements(requirements_dir)
+    if uid not in reqs:
+        raise FreeswingInputError(f"replay: unknown requirement {uid!r}; allowed: {', '.join(reqs.uids)}")
+    req = reqs[uid]
+    if req.criterion is None:
+        raise FreeswingInputError(f"replay: requirement {uid} has no acceptance criterion of its own")
+    sc = load_scenario(scenario_path)
+    variants = []
+    for vn, v in sorted((req.plan.variants if req.plan else {}).items()):
+        vs = sc.replace(name=f"{sc.name}-{vn}", **({"controller": v["controller"]} if "controller" in v else {}),
+                        **({"params": dict(v["params"])} if "params" in v else {}))
+        variants.append((vn, vs, v.get("runner", "main")))
+    if runner is None:
+        from .fmu_build import build_fmus
+        runner = CosimRunner(build_fmus().directory)
+    runners = {"main": runner, "inprocess": InprocessRunner()}
+    runners.update(extra_runners or {})
+    unit = Unit("replay", sc, tuple(variants), [Evaluation(uid, "replay", 0, sc.task, sc.controller, (), sc.seed)])
+    res = run_unit(unit, runners, {uid: req.criterion})["results"][0]
+    mr = MonitorResult(res["verdict"])
+    for k, v in res.items():
+        setattr(mr, k, float(v) if v in ("inf", "-inf") else v)
+    return mr
+
+
+def main(argv=None) -> int:
+    """``python -m verification.verify [replay UID FILE | verify options]``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] == "replay":
+            p = argparse.ArgumentParser(prog="python -m verification.verify replay")
+            p.add_argument("uid")
+            p.add_argument("scenario")
+            p.add_argument("--requirements", default=None)
+            p.add_argument("--inprocess", action="store_true", help="run on the in-process loop instead of the FMUs")
+            a = p.parse_args(argv[1:])
+            mr = replay(a.uid, a.scenario, a.requirements, runner=InprocessRunner() if a.inprocess else None)
+            print(f"{a.uid}: {mr.verdict} robustness {mr.robustness!r} {mr.unit}"
+                  + (f" ({mr.reason})" if mr.reason else ""))
+            return 0
+        return cli_main(argv)
+    except FreeswingInputError as exc:
+        print(f"freeswing verify: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
