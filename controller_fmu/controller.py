@@ -123,6 +123,11 @@ class ControllerConfig:
         with 1.0 every run of the seed's task-1 pattern behaves (TSMC 1.5 0.02 deg, AFTSMC 0.1
         0.04 deg); 0.5 and 2.0 are close. The prototype (model-and-control.md §8) saw AFTSMC fail
         at 0.5 on its arm: the study sweeps K_n in {0, 0.2, 0.5, 1}.
+    K_np : float
+        Null-space stiffness toward the active-joint angles latched at the first step, 1/s^2
+        (>= 0); the null-space target is ``z = -K_n theta_dot_A - K_np (theta_A - theta_A0)``.
+        Default 0 (the spec's damping-only null space); an option for disturbances that make the
+        redundant joints drift.
     sigma_0, lambda_max : float
         Damped pseudo-inverse: damping starts below sigma_min(A) = sigma_0 and reaches
         lambda_max at sigma_min = 0. Defaults 0.05, 0.05 (the study's configurations stay above
@@ -155,6 +160,7 @@ class ControllerConfig:
     sd_filter_steps: float = 5.0
     tau_max: object = 1e4
     K_n: float = 1.0
+    K_np: float = 0.0
     sigma_0: float = 0.05
     lambda_max: float = 0.05
     lqr_q: object = (1.0, 1.0)
@@ -204,7 +210,7 @@ class ControllerConfig:
             if not _is_num(v) or not math.isfinite(v) or v <= 0:
                 raise ControllerError(f"{name} must be a finite number > 0 (got {v!r})")
             put(name, float(v))
-        for name in ("K_n", "sigma_0", "lambda_max", "sd_filter_steps"):
+        for name in ("K_n", "K_np", "sigma_0", "lambda_max", "sd_filter_steps"):
             v = getattr(self, name)
             if not _is_num(v) or not math.isfinite(v) or v < 0:
                 raise ControllerError(f"{name} must be a finite number >= 0 (got {v!r})")
@@ -386,6 +392,8 @@ class SwingFailureController:
         self._thdd = np.empty(n_a)
         self._nud_u = np.empty(part.n_u)
         self._tau_a = np.empty(n_a)
+        self._tmp_a = np.empty(n_a)
+        self._q_a0 = np.zeros(n_a)
         self._tau = np.zeros(n)
         self._G = np.empty((3, 3))
         self._h = np.empty(3)
@@ -501,6 +509,7 @@ class SwingFailureController:
             self._t0 = t
             self._q_b0 = self._qb.copy()
             self._y0_p = self._q_p.copy()
+            self._q_a0 = qv[part.active].copy()
             if self._target_p is None:
                 self._target_p = self._q_p.copy()
         # 1-2. nominal dynamics and coupling
@@ -586,6 +595,11 @@ class SwingFailureController:
         thdd, z = self._thdd, self._z
         np.take(qdv, part.active, out=z)
         z *= -cfg.K_n
+        if cfg.K_np > 0.0:
+            np.take(qv, part.active, out=self._tmp_a)
+            self._tmp_a -= self._q_a0
+            self._tmp_a *= cfg.K_np
+            z -= self._tmp_a
         AAt = self._AAt
         np.dot(A, A.T, out=AAt)
         ev = lapack.dsyevd(AAt, compute_v=0)[0]
@@ -644,6 +658,19 @@ class SwingFailureController:
             "sigma_min": self._sigma_min,
             "damping": self._lambda,
         }
+
+    @property
+    def commanded_acceleration(self) -> np.ndarray:
+        """``y_dd_cmd`` (m,) of the last step (units of y per s^2), a copy."""
+        return self._ydd_cmd.copy()
+
+    def task_map(self):
+        """``(A, b)`` of the last step: ``y_dd = A theta_dd_A + b``, shapes (m, n_a), (m,); copies."""
+        return self._A.copy(), self._bvec.copy()
+
+    def active_acceleration(self) -> np.ndarray:
+        """``theta_dd_A`` (n_a,) chosen at the last step, rad/s^2, a copy."""
+        return self._thdd.copy()
 
     @property
     def started(self) -> bool:
