@@ -39,7 +39,18 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+import importlib
+import pkgutil
+from pathlib import Path
+
+import controller_fmu as _ctrl_pkg
 from controller_fmu import ControllerConfig, SwingFailureController
+
+# Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs of a
+# process share sys.modules, and the folder the package was first imported from (possibly
+# another FMU's extraction folder) can be gone later.
+for _m in pkgutil.walk_packages(_ctrl_pkg.__path__, "controller_fmu."):
+    importlib.import_module(_m.name)
 
 __all__ = ["SwingFailureController_FMU", "N_JOINTS", "J_MAX", "MODEL_NAME", "variables",
            "model_info", "PARAMETER_FIELDS"]
@@ -333,7 +344,7 @@ class SwingFailureController_FMU(Fmi2Slave):
                 v = self._other[sl]
                 kw[name] = tuple(v) if len(v) > 1 else v[0]
         kw["free_swinging"] = fs
-        kw["model_file"] = str(kw["model_file"] or "") or None
+        kw["model_file"] = str(kw["model_file"] or "") or self._bundled_model()
         kw["mode"] = int(kw["mode"])
         kw["task"] = task
         if all(x == 0.0 for x in kw["theta_max"]):
@@ -341,6 +352,15 @@ class SwingFailureController_FMU(Fmi2Slave):
         elif any(x == 0.0 for x in kw["theta_max"]):
             raise ValueError("theta_max: give 0 (default) in every used slot or > 0 in every one")
         return ControllerConfig(**kw)
+
+    def _bundled_model(self) -> str | None:
+        """This FMU's own copy of the nominal MJCF (not the path of whichever ``controller_fmu``
+        package the process imported first)."""
+        if self.resources:
+            p = Path(self.resources) / "controller_fmu" / "models" / "ssrms7.xml"
+            if p.is_file():
+                return str(p)
+        return None
 
     def do_step(self, current_time, step_size):
         try:

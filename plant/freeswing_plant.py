@@ -36,7 +36,17 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+import importlib
+import pkgutil
+from pathlib import Path
+
+import plant as _plant_pkg
 from plant import DEFAULT_Q0, FreeFloatingPlant, PlantConfig, describe_model
+
+# Import every submodule now: all FMUs of a process share sys.modules, and the folder the
+# package was first imported from (possibly another FMU's extraction folder) can be gone later.
+for _m in pkgutil.walk_packages(_plant_pkg.__path__, "plant."):
+    importlib.import_module(_m.name)
 
 __all__ = ["FreeFloatingManipulator", "N_JOINTS", "N_BODIES", "MODEL_NAME", "variables",
            "model_info"]
@@ -287,7 +297,7 @@ class FreeFloatingManipulator(Fmi2Slave):
         bad = _range_problem(self._vars, self._real, self._other)
         if bad:
             raise ValueError(bad)
-        mf = str(self._list("model_file")[0] or "")
+        mf = str(self._list("model_file")[0] or "") or self._bundled_model()
         return PlantConfig(
             model_file=mf or None,
             free_swinging=tuple(bool(x) for x in self._list("free_swinging")),
@@ -303,6 +313,15 @@ class FreeFloatingManipulator(Fmi2Slave):
             qd0=tuple(self._vec("qd0").tolist()),
             step_size=float(self._vec("step_size")[0]),
         )
+
+    def _bundled_model(self) -> str | None:
+        """This FMU's own copy of the default MJCF (not the path of whichever ``plant`` package
+        the process imported first)."""
+        if self.resources:
+            p = Path(self.resources) / "plant" / "models" / "ssrms7.xml"
+            if p.is_file():
+                return str(p)
+        return None
 
     def _publish(self) -> bool:
         """Copy the plant outputs into the output variables; False if any is not finite."""

@@ -177,6 +177,17 @@ class FmuInstance:
                 return first[0] if first else ""
         return ""
 
+    def reason(self, since: int = 0) -> str:
+        """The messages of status Discard or worse logged since log index ``since``, first lines
+        joined; pythonfmu's generic "Fatal py exception" line only if nothing else was logged."""
+        msgs = []
+        for status, _cat, msg in self.logs[since:]:
+            first = msg.strip().splitlines()
+            if status >= 2 and first:
+                msgs.append(first[0])
+        own = [m for m in msgs if not m.startswith("Fatal py exception encountered")]
+        return " | ".join(own or msgs)
+
     def warnings(self) -> list:
         return [m for s, _c, m in self.logs if s == 1]
 
@@ -184,12 +195,13 @@ class FmuInstance:
     def call(self, what: str, fn, *args) -> int:
         """Call an fmi2 function; raise :class:`FmiStatusError` on Discard/Error/Fatal."""
         from fmpy.fmi1 import FMICallException
+        mark = len(self.logs)
         try:
             status = fn(*args)
         except FMICallException as exc:
             if exc.status >= 4:
                 self.fatal = True
-            raise FmiStatusError(self.name, what, exc.status, self.last_message(2)) from None
+            raise FmiStatusError(self.name, what, exc.status, self.reason(mark)) from None
         if status == 1:
             self.logs.append((1, "master", f"{what} returned fmi2Warning"))
         return status

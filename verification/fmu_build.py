@@ -468,7 +468,9 @@ def _write_cross_check(ref: Path, model: str, t_in, in_cols, u_in, t_out, out_co
 
 
 def _columns(variables, bases) -> list:
-    return [r["name"] for r in variables if r["base"] in bases and r["causality"] == "output"]
+    """Output names of ``bases``, in the order of ``bases`` (then of the elements)."""
+    return [r["name"] for b in bases for r in variables
+            if r["base"] == b and r["causality"] == "output"]
 
 
 def _reference_plant(ref: Path, model: str, variables) -> None:

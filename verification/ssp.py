@@ -7,7 +7,7 @@ Layout of the archive (SSP 1.0)::
     resources/SwingFailureController.fmu    component "controller"
 
 ``SystemStructure.ssd`` declares both components with every input and output as a connector,
-the 25 connections (plant ``q, qd, base_quat, base_omega, base_vel`` -> controller inputs of the
+the 31 scalar connections (plant ``q, qd, base_quat, base_omega, base_vel`` -> controller inputs of the
 same names, controller ``tau`` -> plant ``tau``), one inline parameter set per component (the
 complete scenario: every parameter of the scenario is bound, so a master that reads only the SSP
 runs the study's case whatever the FMU defaults are), units, and a DefaultExperiment with the
