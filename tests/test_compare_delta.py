@@ -81,11 +81,20 @@ def test_design_gain_matches_the_plant(task):
     assert dz["model_t0"][1.5][0] > dz["model_t0"][0.1][0] or task == 2
 
 
-def test_study_disturbance_sits_between_the_two_eta():
-    """The design rule of the scenario files: the disturbance part of delta on the most sensitive
-    passive joint of task 1 lies within a factor 1.5 of sqrt(0.1 * 1.5) (rounded to 5 N.m)."""
-    dz = C.design_analysis(C.study_scenario(1), etas=(0.1,))
-    target = math.sqrt(0.1 * 1.5)
+@pytest.mark.parametrize("task,eta_lo,eta_hi", [(1, 0.1, 1.5), (2, 0.05, 1.0)])
+def test_study_disturbance_follows_the_design_rule(task, eta_lo, eta_hi):
+    """The rule of the scenario files: the same open-loop acceleration a_d on every active joint
+    (A_i = a_d I_eff,i, amplitudes rounded to 0.1 N.m), with a_d placing the disturbance part of
+    delta on the task's most sensitive controlled variable near sqrt(eta_lo eta_hi)."""
+    sc = C.study_scenario(task)
+    dz = C.design_analysis(sc, etas=(0.1,))
+    act = [i for i in range(sc.n) if i not in set(sc.passive_index.tolist())]
+    a_d = np.asarray(dz["a_d"])[act]
+    amp = np.asarray(dz["amplitude_Nm"])[act]
+    big = amp >= 1.0                                   # rounding to 0.1 N.m dominates below
+    assert np.ptp(a_d[big]) / a_d[big].mean() < 0.03
     top = max(dz["dist_envelope"])
-    assert 0.1 < top < 1.5
-    assert target / 1.5 < top < target * 1.5
+    assert eta_lo < top < eta_hi
+    assert top == pytest.approx(math.sqrt(eta_lo * eta_hi), rel=0.05)
+    # the disturbance on a joint is a small part of the SSRMS joint rating (2332 N.m)
+    assert amp.max() < 0.1 * 2332.0

@@ -447,8 +447,10 @@ def _delta_summary(d: dict, eta) -> dict:
 def design_analysis(scenario: Scenario, etas=(0.1, 1.5), n_phase: int = 400) -> dict:
     """The static bound analysis behind the study scenario, at the initial configuration.
 
-    At q0 (at rest) with the truth model: the gain ``G_d = S_y M_truth^-1`` from active-joint
-    torques to controlled accelerations (rad/s^2 per N.m), the disturbance part of delta over one
+    At q0 (at rest) with the truth model: the effective joint inertias ``I_eff,i = 1/[M^-1]_ii``
+    (kg.m^2), the gain ``G_d = S_y M_truth^-1`` from active-joint torques to controlled
+    accelerations (rad/s^2 per N.m), its value per unit open-loop joint acceleration
+    ``G_d I_eff`` (the scenario rule ``A_i = a_d I_eff,i``), the disturbance part of delta over one
     period of the scenario's sinusoids (max |.| per channel) and the worst-phase bound
     ``sum_i |G_d,ji| A_i``; the model part at t = 0 for each eta: the controller's first torque
     (TSMC, fresh controller) applied to truth vs nominal.
@@ -456,7 +458,8 @@ def design_analysis(scenario: Scenario, etas=(0.1, 1.5), n_phase: int = 400) -> 
     Returns
     -------
     dict
-        ``gain`` (m, n) list, ``dist_envelope`` (m,), ``dist_worst_phase`` (m,), ``model_t0``
+        ``gain`` (m, n) list, ``I_eff`` (n,), ``gain_per_ad`` (m,), ``a_d`` (n, amplitude / I_eff,
+        0 at failed joints), ``amplitude_Nm`` (n), ``dist_envelope`` (m,), ``dist_worst_phase`` (m,), ``model_t0``
         {eta: (m,)}, ``channels``.
     """
     from .loop import build_pair
@@ -499,8 +502,13 @@ def design_analysis(scenario: Scenario, etas=(0.1, 1.5), n_phase: int = 400) -> 
         model_t0[float(eta)] = [float(v) for v in np.abs(dl["delta"][0])]
         model_t0[f"tau_peak_{eta:g}"] = float(np.max(np.abs(tau)))
     from .figures import channel_labels
-    gain_amp = S @ amp / amp.max() if amp.max() > 0 else np.zeros(m)
-    return {"gain": S.tolist(), "gain_per_Nm": gain_amp.tolist(), "amplitude_Nm": amp.tolist(),
+    i_eff = 1.0 / np.diag(Minv)[6:6 + n]
+    act = np.ones(n, bool)
+    act[pas] = False
+    gain_ad = S[:, act] @ i_eff[act]
+    a_ratio = np.where(act, amp / i_eff, 0.0)
+    return {"gain": S.tolist(), "I_eff": i_eff.tolist(), "gain_per_ad": gain_ad.tolist(),
+            "a_d": a_ratio.tolist(), "amplitude_Nm": amp.tolist(),
             "dist_envelope": env.tolist(), "dist_worst_phase": worst.tolist(),
             "model_t0": model_t0, "channels": channel_labels(scenario.task, scenario.failed_joints)}
 
@@ -782,31 +790,43 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
       "torque being the commanded one plus the disturbance at active joints (zero torque at failed joints). "
       "Its disturbance part is δ_dist = S_y M_truth⁻¹ [0; τ_dist]; the rest, δ − δ_dist, is the model-error part "
       "(it grows with the commanded torque, i.e. with η).\n")
-    w("### 5.1 How the scenario was chosen (before running the study)\n")
-    w("1. *Uncertainty*, physically motivated, non-uniform (a uniform scale of every body leaves the coupling "
-      "J_c = −M_uu⁻¹M_ua unchanged and only rescales the torque): the values in §1 (see the scenario files' "
-      "comments for the story: lighter base from propellant use, unmodelled harness on the booms, unmodelled tool "
-      "and payload mass at the wrist).")
-    w("2. *Disturbance*: one 0.2 Hz sinusoid, same phase on every active joint (a structural/vibration-like "
-      "disturbance), amplitude chosen so that the disturbance part of δ on the most sensitive controlled "
-      "variable sits between the two η of the study with the same margin on both sides, i.e. at the geometric "
-      "mean √(0.1 · 1.5) ≈ 0.39 rad/s², rounded down to a round torque. The gain at θ0 (truth model, at rest) from "
-      "active-joint torque to controlled acceleration, and what it gives:\n")
+    w("### 5.1 How the scenario was chosen\n")
+    w("1. *Uncertainty*, physically motivated and non-uniform (a uniform scale of every body leaves the coupling "
+      "J_c = −M_uu⁻¹M_ua unchanged and only rescales the torque): the values in §1; the scenario files' "
+      "comments give the story (lighter base from propellant use, harness on the shoulder and booms, an "
+      "unmodelled tool and payload at the wrist).")
+    w("2. *Disturbance*: one 0.2 Hz sinusoid, phase 0, on every active joint, sized by the rule *the same "
+      "open-loop acceleration a_d on every joint*, A_i = a_d · I_eff,i, with I_eff,i = 1/[M⁻¹]_ii the joint's "
+      "effective inertia (truth model, at θ0, every other DOF free). A vibration-like joint torque scales with the "
+      "inertia it shakes, and the joint loads of this arm differ by four orders of magnitude (table below), so a "
+      "uniform N·m amplitude is not plausible. a_d places the disturbance part of δ on the task's most sensitive "
+      "controlled variable at the geometric mean of the task's two η (√(0.1·1.5) = 0.387 rad/s² for task 1, "
+      "√(0.05·1.0) = 0.224 rad/s² for task 2): the same ratio margin above the small η and below the large one.")
+    w("3. *Design history* (two disturbances rejected, for physical implausibility): (a) 30 N·m on every active "
+      "joint, the spirit of the prototype of model-and-control.md §8: the wrist roll joint 7 carries a symmetric "
+      "rod about its own axis (I_eff ≈ 0.07 kg·m², no rotor inertia in the model), and a first TSMC η=1.5 probe "
+      "spun it to ≈ 700 rad/s in 2 s and diverged; (b) 15 N·m on joints 1–6 (δ_dist 0.43 rad/s² on joint 6): "
+      "the wrist joints 5–6 (I_eff 17 and 12 kg·m²) were driven open-loop at ≈ 1 rad/s, 14× the SSRMS joint-rate "
+      "limit of 0.07 rad/s; this was found when a first `--quick` run of the study diverged in every task-1 run "
+      "(the arm's active joints swung through tens of degrees to reject δ, then ran away) and is reported here "
+      "for completeness. The rule of item 2 replaced both; the study below is run on it unchanged.\n")
     for task in (1, 2):
         dz = design.get(task)
         if not dz:
             continue
         ch = dz["channels"]
-        w(f"Task {task} (at θ0; disturbance amplitudes {dz['amplitude_Nm']} N·m on joints 1–{len(dz['amplitude_Nm'])}, "
-          "failed joints zeroed):\n")
-        w("| channel | Σ_i G_d,ji A_i / max A (rad/s² per N·m, same phase) | δ_dist envelope over a period (rad/s²) "
+        ad = max(dz["a_d"])
+        w(f"Task {task} at θ0: effective inertias I_eff = {[round(v, 3) for v in dz['I_eff']]} kg·m² (joints 1–7); "
+          f"amplitudes {dz['amplitude_Nm']} N·m (a_d = {ad:.3g} rad/s²; failed joints ignore theirs).\n")
+        w("| channel | G_d I_eff (δ_dist per unit a_d, same phase) | δ_dist envelope over a period (rad/s²) "
           "| worst-phase bound (rad/s²) | δ_model at t=0, TSMC η=0.1 | δ_model at t=0, TSMC η=1.5 |")
         w("|---|---|---|---|---|---|")
         for j, name in enumerate(ch):
-            w(f"| {name} | {dz['gain_per_Nm'][j]:.5f} | {dz['dist_envelope'][j]:.3f} | {dz['dist_worst_phase'][j]:.3f} | "
+            w(f"| {name} | {dz['gain_per_ad'][j]:.4f} | {dz['dist_envelope'][j]:.3f} | {dz['dist_worst_phase'][j]:.3f} | "
               f"{dz['model_t0'][0.1][j]:.3f} | {dz['model_t0'][1.5][j]:.3f} |")
         w(f"\nFirst-step torque peaks: η=0.1 → {dz['model_t0']['tau_peak_0.1']:.1f} N·m, η=1.5 → "
-          f"{dz['model_t0']['tau_peak_1.5']:.1f} N·m.\n")
+          f"{dz['model_t0']['tau_peak_1.5']:.1f} N·m. (Task 2 starts on its reference, so its first command is "
+          "≈ 0 and so is δ_model at t = 0.)\n")
     w("### 5.2 δ along the runs (headline K_n)\n")
     w("| run | η | channel | max\\|δ\\| | max\\|δ_dist\\| | max\\|δ_model\\| | rms δ | share of time \\|δ\\| > η | η > max\\|δ\\|? |")
     w("|---|---|---|---|---|---|---|---|---|")
