@@ -41,6 +41,7 @@ __all__ = ["ControllerConfig", "SwingFailureController", "MODES", "TASKS"]
 #: mode names; FMU integer codes are the positions (0 TSMC, 1 AFTSMC, 2 baseline)
 MODES = ("TSMC", "AFTSMC", "baseline")
 TASKS = (1, 2)
+_HALF_PI = 0.5 * math.pi
 _PER_CHANNEL_POSITIVE = ("alpha", "k", "eta", "b", "gamma", "s_range", "sd_range", "d_range")
 
 
@@ -338,8 +339,6 @@ class SwingFailureController:
         self._tau_max_a = tau_max[part.active].copy()
         self._r = cfg.P / cfg.Q
         self._dt = cfg.control_step
-        self._alpha_r = self.alpha * self._r
-        self._half_pi_over_b = 0.5 * np.pi / self.b
         self._sd_a = 1.0 if cfg.sd_filter_steps == 0 else 1.0 - math.exp(-1.0 / cfg.sd_filter_steps)
         self._lam2_max = cfg.lambda_max ** 2
         self._sig0_2 = cfg.sigma_0 ** 2
@@ -366,31 +365,31 @@ class SwingFailureController:
     # ---------------------------------------------------------------- buffers
     def _alloc(self):
         n, m, part = self.n, self.m, self.partition
-        n_p, n_a = part.n_p, part.n_a
-        self._meas = np.empty(2 * n + 10)
-        self._prow = 6 + np.arange(n_p)
-        self._q_p = np.empty(n_p)
-        self._y = np.empty(m)
-        self._yd = np.empty(m)
-        self._y_ref = np.zeros(m)
-        self._yd_ref = np.zeros(m)
-        self._ydd_ref = np.zeros(m)
-        self._e = np.empty(m)
-        self._ed = np.empty(m)
-        self._s = np.zeros(m)
-        self._s_prev = np.zeros(m)
-        self._sd = np.zeros(m)
-        self._d_hat = np.zeros(m)
-        self._tmp_m = np.empty(m)
-        self._tmp_m2 = np.empty(m)
-        self._ydd_cmd = np.empty(m)
+        n_p, n_a, n_u = part.n_p, part.n_a, part.n_u
+        nv = 6 + n
+        # measurement buffer laid out as MuJoCo's [quat, q | v, omega, qd] so that two slice
+        # copies fill qpos[3:] and qvel
+        self._meas = np.empty(4 + n + nv)
+        self._meas_qpos = self._meas[:4 + n]
+        self._meas_qvel = self._meas[4 + n:]
+        self._i_q = 4
+        self._i_qd = 4 + n + 6
+        self._i_w = 4 + n + 3
+        self._passive_list = part.passive.tolist()
+        self._active_list = part.active.tolist()
+        self._qd_a_idx = self._i_qd + part.active       # indices of qd_A in the buffer
+        self._q_a_idx = self._i_q + part.active
         self._A = np.empty((m, n_a))
         self._bvec = np.empty(m)
         self._AAt = np.empty((m, m))
+        self._ydd_arr = np.empty(m)
         self._r_m = np.empty(m)
         self._z = np.empty(n_a)
-        self._thdd = np.empty(n_a)
-        self._nud_u = np.empty(part.n_u)
+        # w = [nu_dot_u ; theta_dd_A]: tau_A = [M_au M_aa] w + c_a in one product
+        self._w = np.empty(n_u + n_a)
+        self._nud_u = self._w[:n_u]
+        self._thdd = self._w[n_u:]
+        self._Ma_row = self._coupling._perm[n_u:, :nv]   # view [M_au | M_aa]
         self._tau_a = np.empty(n_a)
         self._tmp_a = np.empty(n_a)
         self._q_a0 = np.zeros(n_a)
@@ -402,21 +401,35 @@ class SwingFailureController:
         self._unit = np.array([1.0, 0.0, 0.0, 0.0])
         self._qb = np.empty(4)
         self._diag = np.arange(m) * (m + 1)
+        self._ydd_ref0 = [0.0] * m
+        self._zero_m = [0.0] * m
+        self._alpha_l = self.alpha.tolist()
+        self._alpha_r_l = (self.alpha * self._r).tolist()
+        self._k_l = self.k.tolist()
+        self._eta_l = self.eta.tolist()
+        self._inv_b_l = (1.0 / self.b).tolist()
+        self._kp_l = None if self.kp is None else self.kp.tolist()
+        self._kd_l = None if self.kd is None else self.kd.tolist()
+        self._tmax_l = self._tau_max_a.tolist()
 
     def reset(self):
         """Back to the state before the first step (references unlatched, fuzzy re-initialised)."""
+        m = self.m
         self._started = False
         self._t0 = 0.0
         self._q_b0 = self._unit.copy()
-        self._y0_p = np.zeros(self.partition.n_p)
-        self._target_p = None if self._target_fixed is None else self._target_fixed.copy()
-        self._s[...] = 0.0
-        self._s_prev[...] = 0.0
-        self._sd[...] = 0.0
-        self._d_hat[...] = 0.0
-        self._e[...] = 0.0
-        self._ed[...] = 0.0
+        self._y0_p = [0.0] * self.partition.n_p
+        self._target_p = None if self._target_fixed is None else self._target_fixed.tolist()
+        self._s = [0.0] * m
+        self._sd = [0.0] * m
+        self._d_hat = [0.0] * m
+        self._e = [0.0] * m
+        self._ed = [0.0] * m
+        self._ydd_cmd = [0.0] * m
         self._tau[...] = 0.0
+        self._thdd[...] = 0.0
+        self._A[...] = 0.0
+        self._bvec[...] = 0.0
         self._saturated = 0
         self._sigma_min = 0.0
         self._lambda = 0.0
@@ -427,8 +440,7 @@ class SwingFailureController:
     def set_target(self, target):
         """Change the passive-joint targets (rad; n values or n_p values) between steps.
 
-        In task 2 the quintic is re-planned from the current reference point is NOT done: the new
-        target applies to the running quintic (tunable parameter semantics)."""
+        Task 2: the running quintic keeps its start point and timing and ends at the new target."""
         tgt = np.asarray(target, dtype=float).ravel()
         if tgt.size == self.n:
             tgt = tgt[self.partition.passive]
@@ -438,37 +450,37 @@ class SwingFailureController:
         if not np.all(np.isfinite(tgt)):
             raise ControllerError("target has a non-finite value; allowed: finite angles in rad")
         self._target_fixed = tgt.copy()
-        self._target_p = tgt.copy()
+        self._target_p = tgt.tolist()
 
     # ------------------------------------------------------------------ step
     def _read(self, t, q, qd, base_quat, base_omega, base_vel):
+        """Copy the measurement into the MuJoCo-ordered buffer, check it, normalise the quaternion."""
         n = self.n
         buf = self._meas
         try:
-            buf[:n] = q
-            buf[n:2 * n] = qd
-            buf[2 * n:2 * n + 4] = base_quat
-            buf[2 * n + 4:2 * n + 7] = base_omega
-            buf[2 * n + 7:] = base_vel
+            np.concatenate((base_quat, q, base_vel, base_omega, qd), out=buf)
         except (ValueError, TypeError):
             for name, v, k in (("q", q, n), ("qd", qd, n), ("base_quat", base_quat, 4),
                                ("base_omega", base_omega, 3), ("base_vel", base_vel, 3)):
-                if np.size(v) != k:
+                if np.size(v) != k or np.ndim(v) > 1:
                     raise ControllerError(f"measurement {name} has {np.size(v)} values; allowed: {k}") from None
             raise ControllerError("measurements must be numeric arrays") from None
-        if not (math.isfinite(t) and np.isfinite(buf).all()):
+        # one dot product propagates any NaN/Inf; the precise check runs only if it is not finite
+        if not (math.isfinite(t) and math.isfinite(float(buf.dot(buf)))):
             if not math.isfinite(t):
                 raise ControllerError("measurement t has a non-finite value")
-            for name, lo, hi in (("q", 0, n), ("qd", n, 2 * n), ("base_quat", 2 * n, 2 * n + 4),
-                                 ("base_omega", 2 * n + 4, 2 * n + 7), ("base_vel", 2 * n + 7, 2 * n + 10)):
+            i = 4 + n
+            for name, lo, hi in (("q", 4, i), ("qd", i + 6, i + 6 + n), ("base_quat", 0, 4),
+                                 ("base_omega", i + 3, i + 6), ("base_vel", i, i + 3)):
                 if not np.isfinite(buf[lo:hi]).all():
                     raise ControllerError(f"measurement {name} has a non-finite value")
-        qb = self._qb
-        qb[:] = buf[2 * n:2 * n + 4]
-        nrm = math.sqrt(qb[0] * qb[0] + qb[1] * qb[1] + qb[2] * qb[2] + qb[3] * qb[3])
+        w0, x0, y0, z0 = buf[0], buf[1], buf[2], buf[3]
+        nrm = math.sqrt(w0 * w0 + x0 * x0 + y0 * y0 + z0 * z0)
         if not nrm > 1e-12:
             raise ControllerError("measurement base_quat has zero norm")
-        qb /= nrm
+        if nrm != 1.0:
+            buf[:4] *= 1.0 / nrm
+        self._qb[:] = buf[:4]
 
     def step(self, t, q, qd, base_quat, base_omega, base_vel):
         """One control step.
@@ -480,7 +492,7 @@ class SwingFailureController:
         q, qd : array_like, shape (n,)
             Joint angles, rad, and rates, rad/s.
         base_quat : array_like, shape (4,)
-            Base attitude, scalar first.
+            Base attitude, scalar first (normalised here).
         base_omega : array_like, shape (3,)
             Base angular velocity, base body frame, rad/s.
         base_vel : array_like, shape (3,)
@@ -495,145 +507,161 @@ class SwingFailureController:
         ------
         ControllerError
             ``"measurement <name> has a non-finite value"`` (or a wrong size).
+
+        Notes
+        -----
+        Matrices (M, coupling, task map, pseudo-inverse, torques) are numpy/LAPACK on preallocated
+        buffers; the per-channel sliding law (m <= 6 scalars) runs on Python floats, which costs
+        ~10x less than a chain of numpy calls on 2-4 element arrays. It is the same law as the
+        vectorised reference functions of :mod:`controller_fmu.sliding` (a test checks that).
         """
         t = float(t)
         self._read(t, q, qd, base_quat, base_omega, base_vel)
-        n, part, cfg = self.n, self.partition, self.config
+        cfg = self.config
         buf = self._meas
-        qv = buf[:n]
-        qdv = buf[n:2 * n]
-        omega = buf[2 * n + 4:2 * n + 7]
-        np.take(qv, part.passive, out=self._q_p)
+        vals = buf.tolist()
+        n, m = self.n, self.m
+        i_q, i_qd = self._i_q, self._i_qd
+        pl = self._passive_list
+        n_p = len(pl)
         if not self._started:
             self._started = True
             self._t0 = t
             self._q_b0 = self._qb.copy()
-            self._y0_p = self._q_p.copy()
-            self._q_a0 = qv[part.active].copy()
+            self._y0_p = [vals[i_q + i] for i in pl]
+            self._q_a0 = buf[self._q_a_idx]
             if self._target_p is None:
-                self._target_p = self._q_p.copy()
-        # 1-2. nominal dynamics and coupling
+                self._target_p = list(self._y0_p)
+        # 1-2. nominal dynamics at the measured state, coupling J_c, g_c
         nom = self.nominal
-        nom.set_state(qv, qdv, self._qb, omega, buf[2 * n + 7:])
+        nom._qpos[3:] = self._meas_qpos
+        nom._qvel[:] = self._meas_qvel
         nom.compute()
         cp = self._coupling
         cp.compute()
         Jc, gc = cp.Jc, cp.gc
-        # 3. controlled variables, A and b
-        n_p = part.n_p
-        y, ydot, A, bvec = self._y, self._yd, self._A, self._bvec
-        y[:n_p] = self._q_p
-        np.take(qdv, part.passive, out=ydot[:n_p])
+        # 3. controlled variables and task map y_dd = A theta_dd_A + b
+        A, bvec = self._A, self._bvec
         A[:n_p] = Jc[6:6 + n_p]
         bvec[:n_p] = gc[6:6 + n_p]
+        y = [vals[i_q + i] for i in pl]
+        ydot = [vals[i_qd + i] for i in pl]
         if self.task == 2:
             G, h = self._G, self._h
-            _attitude_into(self._q_b0, self._qb, omega, self._att_y, self._att_yd, G, h)
-            y[n_p:] = self._att_y
-            ydot[n_p:] = self._att_yd
+            iw = self._i_w
+            _attitude_into(self._q_b0, self._qb, buf[iw:iw + 3], self._att_y, self._att_yd, G, h)
             np.dot(G, Jc[3:6], out=A[n_p:])
             np.dot(G, gc[3:6], out=bvec[n_p:])
             bvec[n_p:] += h
-        # reference
-        yr, ydr, yddr = self._y_ref, self._yd_ref, self._ydd_ref
+            y += self._att_y.tolist()
+            ydot += self._att_yd.tolist()
+        # references
         if self.task == 1:
-            yr[:n_p] = self._target_p
+            yr = self._target_p + [0.0] * (m - n_p)
+            ydr = yddr = self._zero_m
         else:
             T = cfg.move_time
             p, dp, ddp = quintic_profile((t - self._t0) / T)
-            dy = self._target_p - self._y0_p
-            yr[:n_p] = self._y0_p + p * dy
-            ydr[:n_p] = (dp / T) * dy
-            yddr[:n_p] = (ddp / (T * T)) * dy
-        # errors and sliding variable
-        e, ed, s = self._e, self._ed, self._s
-        np.subtract(y, yr, out=e)
-        np.subtract(ydot, ydr, out=ed)
-        ae = self._tmp_m
-        np.abs(e, out=ae)
-        np.power(ae, self._r, out=self._tmp_m2)               # |e|^(P/Q)
-        np.copysign(self._tmp_m2, e, out=self._tmp_m2)        # sig(e)^(P/Q)
-        np.multiply(self.alpha, self._tmp_m2, out=s)
-        s += ed
-        # s_dot estimate (backward difference, first-order low pass)
-        if self._steps > 0:
-            sd = self._sd
-            np.subtract(s, self._s_prev, out=self._tmp_m2)
-            self._tmp_m2 *= 1.0 / self._dt
-            self._tmp_m2 -= sd
-            self._tmp_m2 *= self._sd_a
-            sd += self._tmp_m2
-        self._s_prev[:] = s
-        # 4. commanded controlled acceleration
-        ydd = self._ydd_cmd
-        if self.mode == "baseline":
-            np.multiply(self.kp, e, out=ydd)
-            np.multiply(self.kd, ed, out=self._tmp_m2)
-            ydd += self._tmp_m2
-            np.subtract(yddr, ydd, out=ydd)
-        else:
-            np.maximum(ae, cfg.e_min, out=ae)
-            np.power(ae, self._r - 1.0, out=ae)
-            ae *= self._alpha_r
-            ae *= ed                                           # equivalent term
-            np.subtract(yddr, ae, out=ydd)
-            sat = self._tmp_m2
-            np.multiply(s, 1.0 / self.b, out=sat)
-            np.minimum(sat, 1.0, out=sat)
-            np.maximum(sat, -1.0, out=sat)
-            sat *= 0.5 * np.pi
-            np.sin(sat, out=sat)
-            sat *= self.eta
-            ydd -= sat
-            np.multiply(self.k, s, out=sat)
-            ydd -= sat
-            if self.fuzzy is not None:
-                dh = self.fuzzy.estimate(s, self._sd)
-                self._d_hat[:] = dh
-                ydd -= dh
-        # 5. damped pseudo-inverse with null-space damping
-        thdd, z = self._thdd, self._z
-        np.take(qdv, part.active, out=z)
+            yr = [0.0] * m
+            ydr = [0.0] * m
+            yddr = [0.0] * m
+            vT, aT = dp / T, ddp / (T * T)
+            for j in range(n_p):
+                dy = self._target_p[j] - self._y0_p[j]
+                yr[j] = self._y0_p[j] + p * dy
+                ydr[j] = vT * dy
+                yddr[j] = aT * dy
+        # 4. per-channel sliding law (Python floats; see Notes)
+        r, e_min = self._r, cfg.e_min
+        rm1 = r - 1.0
+        alpha, alpha_r = self._alpha_l, self._alpha_r_l
+        first = self._steps == 0
+        sd_a, inv_dt = self._sd_a, 1.0 / self._dt
+        s_prev, sd_prev = self._s, self._sd
+        e_l, ed_l, s_l, sd_l, cmd = [0.0] * m, [0.0] * m, [0.0] * m, [0.0] * m, [0.0] * m
+        baseline = self.mode == "baseline"
+        for j in range(m):
+            ej = y[j] - yr[j]
+            edj = ydot[j] - ydr[j]
+            aej = abs(ej)
+            sj = edj + alpha[j] * math.copysign(aej ** r, ej)
+            e_l[j] = ej
+            ed_l[j] = edj
+            s_l[j] = sj
+            # s_dot: backward difference of s, first-order low pass (0 at the first step)
+            sd_l[j] = 0.0 if first else sd_prev[j] + sd_a * ((sj - s_prev[j]) * inv_dt - sd_prev[j])
+            if baseline:
+                cmd[j] = yddr[j] - self._kp_l[j] * ej - self._kd_l[j] * edj
+            else:
+                eq = alpha_r[j] * (aej if aej > e_min else e_min) ** rm1 * edj
+                x = sj * self._inv_b_l[j]
+                x = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
+                cmd[j] = yddr[j] - eq - self._eta_l[j] * math.sin(_HALF_PI * x) - self._k_l[j] * sj
+        if self.fuzzy is not None:
+            dh = self.fuzzy.estimate(s_l, sd_l).tolist()
+            for j in range(m):
+                cmd[j] -= dh[j]
+            self._d_hat = dh
+        self._e, self._ed, self._s, self._sd, self._ydd_cmd = e_l, ed_l, s_l, sd_l, cmd
+        # 5. damped pseudo-inverse with null-space damping:
+        #    theta_dd = z + A^T (A A^T + lambda^2 I)^-1 (y_dd_cmd - b - A z),  z = -K_n theta_dot_A
+        #    (algebraically A+ (y_dd_cmd - b) + (I - A+ A) z)
+        z = self._z
+        buf.take(self._qd_a_idx, out=z)
         z *= -cfg.K_n
         if cfg.K_np > 0.0:
-            np.take(qv, part.active, out=self._tmp_a)
+            buf.take(self._q_a_idx, out=self._tmp_a)
             self._tmp_a -= self._q_a0
             self._tmp_a *= cfg.K_np
             z -= self._tmp_a
         AAt = self._AAt
         np.dot(A, A.T, out=AAt)
         ev = lapack.dsyevd(AAt, compute_v=0)[0]
-        lam_min = float(ev[0]) if ev[0] > 0.0 else 0.0
+        lam_min = float(ev[0])
+        if lam_min < 0.0:
+            lam_min = 0.0
         self._sigma_min = sig = math.sqrt(lam_min)
-        r = self._r_m
-        np.dot(A, z, out=r)
-        np.subtract(ydd, r, out=r)
-        r -= bvec
+        rr = self._r_m
+        np.dot(A, z, out=rr)
+        ydd_arr = self._ydd_arr
+        ydd_arr[:] = cmd
+        np.subtract(ydd_arr, rr, out=rr)
+        rr -= bvec
         lam2 = 0.0
         if sig < cfg.sigma_0:
             lam2 = self._lam2_max * (1.0 - lam_min / self._sig0_2)
             AAt.flat[self._diag] += lam2
         self._lambda = math.sqrt(lam2)
-        _, x, info = lapack.dposv(AAt, r)
+        _, x, info = lapack.dposv(AAt, rr)
         if info != 0:   # exactly singular and undamped (lambda_max = 0): least squares
-            x = np.linalg.lstsq(AAt, r, rcond=None)[0]
+            x = np.linalg.lstsq(AAt, rr, rcond=None)[0]
+        thdd = self._thdd
         np.dot(A.T, x, out=thdd)
         thdd += z
-        # 6. torques
-        nud = cp.unactuated_acc(thdd, out=self._nud_u)
-        tau_a = cp.torque(thdd, nud, out=self._tau_a)
-        tmax = self._tau_max_a
-        np.abs(tau_a, out=self._z)
-        self._saturated = int(np.count_nonzero(self._z > tmax))
-        if self._saturated:
-            np.minimum(tau_a, tmax, out=tau_a)
-            np.maximum(tau_a, -tmax, out=tau_a)
-        self._tau[part.active] = tau_a
+        # 6. nu_dot_u = J_c theta_dd + g_c ; tau_A = [M_au M_aa][nu_dot_u; theta_dd] + c_a
+        np.dot(Jc, thdd, out=self._nud_u)
+        self._nud_u += gc
+        tau_a = self._tau_a
+        np.dot(self._Ma_row, self._w, out=tau_a)
+        tau_a += cp.ca
+        tl = tau_a.tolist()
+        nsat = 0
+        tau = self._tau
+        for i, ja in enumerate(self._active_list):
+            v, lim = tl[i], self._tmax_l[i]
+            if v > lim:
+                v = lim
+                nsat += 1
+            elif v < -lim:
+                v = -lim
+                nsat += 1
+            tau[ja] = v
+        self._saturated = nsat
         # adaptation (forward Euler over the coming control step)
         if self.fuzzy is not None:
-            self.fuzzy.adapt(s)
+            self.fuzzy.adapt(s_l)
         self._steps += 1
-        return self._tau.copy()
+        return tau.copy()
 
     # --------------------------------------------------------------- outputs
     def outputs(self) -> dict:
@@ -649,11 +677,11 @@ class SwingFailureController:
         """
         return {
             "tau": self._tau.copy(),
-            "s": self._s.copy(),
-            "sd": self._sd.copy(),
-            "d_hat": self._d_hat.copy(),
-            "e": self._e.copy(),
-            "e_dot": self._ed.copy(),
+            "s": np.array(self._s),
+            "sd": np.array(self._sd),
+            "d_hat": np.array(self._d_hat),
+            "e": np.array(self._e),
+            "e_dot": np.array(self._ed),
             "saturated": self._saturated,
             "sigma_min": self._sigma_min,
             "damping": self._lambda,
@@ -662,7 +690,7 @@ class SwingFailureController:
     @property
     def commanded_acceleration(self) -> np.ndarray:
         """``y_dd_cmd`` (m,) of the last step (units of y per s^2), a copy."""
-        return self._ydd_cmd.copy()
+        return np.array(self._ydd_cmd)
 
     def task_map(self):
         """``(A, b)`` of the last step: ``y_dd = A theta_dd_A + b``, shapes (m, n_a), (m,); copies."""
@@ -686,10 +714,11 @@ class SwingFailureController:
         """Passive-joint reference (y_d, y_d_dot, y_d_ddot), each (n_p,), at time t (after the
         first step)."""
         n_p = self.partition.n_p
-        tgt = self._target_p if self._target_p is not None else np.zeros(n_p)
+        tgt = np.array(self._target_p if self._target_p is not None else [0.0] * n_p)
         if self.task == 1:
-            return tgt.copy(), np.zeros(n_p), np.zeros(n_p)
+            return tgt, np.zeros(n_p), np.zeros(n_p)
         T = self.config.move_time
         p, dp, ddp = quintic_profile((float(t) - self._t0) / T)
-        dy = tgt - self._y0_p
-        return self._y0_p + p * dy, dp / T * dy, ddp / (T * T) * dy
+        y0 = np.array(self._y0_p)
+        dy = tgt - y0
+        return y0 + p * dy, dp / T * dy, ddp / (T * T) * dy

@@ -98,15 +98,27 @@ class FuzzyEstimator:
         self.init = init
         self._tmax_col = self.theta_max[:, None]
         self._gdt = self.gamma * self.dt
-        self.theta = np.zeros((self.m, N_RULES))
-        self.xi = np.zeros((self.m, N_RULES))
-        self.d_hat = np.zeros(self.m)
-        self._xi3 = self.xi.reshape(self.m, N_SETS, N_SETS)
-        self._x = np.empty((self.m, 1))
-        self._mu1 = np.empty((self.m, N_SETS))
-        self._mu2 = np.empty((self.m, N_SETS))
-        self._tmp = np.empty((self.m, N_RULES))
-        self._step = np.empty(self.m)
+        m = self.m
+        self.theta = np.zeros((m, N_RULES))
+        self.xi = np.zeros((m, N_RULES))
+        self.d_hat = np.zeros(m)
+        # preallocated buffers and persistent views (no per-step allocation)
+        self._xi3 = self.xi.reshape(m, N_SETS, N_SETS)
+        self._theta_row = self.theta.reshape(m, 1, N_RULES)
+        self._xi_col = self.xi.reshape(m, N_RULES, 1)
+        self._dh3 = self.d_hat.reshape(m, 1, 1)
+        self._x = np.empty(2 * m)                       # [s / s_range, s_dot / sd_range]
+        self._x_col = self._x[:, None]
+        self._inv = np.concatenate([self.inv_s, self.inv_sd])
+        self._mu = np.empty((2 * m, N_SETS))             # rows: mu(s_j) then mu(s_dot_j)
+        self._mu1 = self._mu[:m, :, None]
+        self._mu2 = self._mu[m:, None, :]
+        self._musum = np.empty(2 * m)
+        self._musum_col = self._musum[:, None]
+        self._ones = np.ones(N_SETS)
+        self._tmp = np.empty((m, N_RULES))
+        self._step = np.empty(m)
+        self._step_col = self._step[:, None]
         self.reset()
 
     def prior_theta(self):
@@ -122,32 +134,41 @@ class FuzzyEstimator:
         self.xi[...] = 0.0
         self.d_hat[...] = 0.0
 
-    def _mu(self, v, inv, out):
+    def estimate(self, s, sd):
+        """``d_hat = theta^T xi(s, s_dot)`` (m,); stores ``xi`` for :meth:`adapt`.
+
+        Parameters
+        ----------
+        s, sd : array_like, shape (m,)
+            Sliding variables and their rates.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            The internal estimate array (overwritten by the next call: copy it to keep it)."""
+        m = self.m
         x = self._x
-        np.multiply(v[:, None], inv[:, None], out=x)
+        x[:m] = s
+        x[m:] = sd
+        x *= self._inv
         np.minimum(x, 1.0, out=x)
         np.maximum(x, -1.0, out=x)
-        np.subtract(x, CENTRES, out=out)
-        np.square(out, out=out)
-        out *= -_INV2S2
-        np.exp(out, out=out)
-        out /= out.sum(axis=1, keepdims=True)
-
-    def estimate(self, s, sd):
-        """``d_hat = theta^T xi(s, s_dot)`` (m,); stores ``xi`` for :meth:`adapt`. Returns the
-        internal array (do not keep it across steps)."""
-        self._mu(s, self.inv_s, self._mu1)
-        self._mu(sd, self.inv_sd, self._mu2)
-        np.multiply(self._mu1[:, :, None], self._mu2[:, None, :], out=self._xi3)
-        np.multiply(self.theta, self.xi, out=self._tmp)
-        self._tmp.sum(axis=1, out=self.d_hat)
+        mu = self._mu
+        np.subtract(self._x_col, CENTRES, out=mu)
+        np.multiply(mu, mu, out=mu)
+        mu *= -_INV2S2
+        np.exp(mu, out=mu)
+        np.dot(mu, self._ones, out=self._musum)
+        mu /= self._musum_col                          # each row sums to 1
+        np.multiply(self._mu1, self._mu2, out=self._xi3)  # product inference, normalised
+        np.matmul(self._theta_row, self._xi_col, out=self._dh3)
         return self.d_hat
 
     def adapt(self, s):
         """One forward-Euler step ``theta += dt gamma s xi`` then projection ``|theta| <= theta_max``
         (uses the ``xi`` of the last :meth:`estimate`)."""
         np.multiply(self._gdt, s, out=self._step)
-        np.multiply(self._step[:, None], self.xi, out=self._tmp)
+        np.multiply(self._step_col, self.xi, out=self._tmp)
         self.theta += self._tmp
         np.minimum(self.theta, self._tmax_col, out=self.theta)
         np.maximum(self.theta, -self._tmax_col, out=self.theta)
