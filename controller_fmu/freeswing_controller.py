@@ -22,10 +22,12 @@ over [t_k, t_k + h]. Outputs therefore have no direct feedthrough (``dependencie
 Gauss-Seidel master steps the controller first, then the plant; a Jacobi master (libcosim) gives
 the plant the previous step's torque, i.e. one communication step of delay.
 
-Errors: bad parameters or a missing model file are logged (status Error) at
-exitInitializationMode and the call fails (pythonfmu 0.7.0 reports every Python exception as
-``fmi2Fatal``); non-finite inputs, a communication step other than ``control_step`` and any
-numerical trouble in ``doStep`` are logged and returned as ``fmi2Discard``, never raised.
+Errors: bad parameters or a missing model file are logged with status Error at
+exitInitializationMode, and every later ``doStep`` returns ``fmi2Discard`` with that reason.
+(pythonfmu 0.7.0 cannot return ``fmi2Error`` from Python: an exception becomes ``fmi2Fatal``,
+after which ``fmi2FreeInstance`` double-frees Python objects and crashes the host; so no callback
+here raises.) Non-finite inputs, a communication step other than ``control_step`` and any
+numerical trouble in ``doStep`` are logged and returned as ``fmi2Discard``.
 No FMU state get/set: the controller object offers no full-state snapshot.
 """
 
@@ -232,10 +234,6 @@ _VARI = {v.name: v for v in Fmi2Variability}
 _INIT = {i.name: i for i in Fmi2Initial}
 
 
-class _InitError(RuntimeError):
-    """Raised out of exitInitializationMode after the reason was logged (pythonfmu -> Fatal)."""
-
-
 class SwingFailureController_FMU(Fmi2Slave):
     """FMI 2.0 co-simulation slave around :class:`controller_fmu.SwingFailureController`."""
 
@@ -293,17 +291,73 @@ class SwingFailureController_FMU(Fmi2Slave):
     def _list(self, base: str) -> list:
         return self._other[self._slices[base]]
 
+    # Every FMI callback below is exception-safe: with pythonfmu 0.7.0 a Python exception
+    # becomes fmi2Fatal, after which fmi2FreeInstance double-frees Python objects (a host crash).
     def get_real(self, vrs):
-        idx = np.asarray(vrs, dtype=np.intp)
-        if not self._is_real[idx].all():
-            raise TypeError(f"value references {list(vrs)} are not all of type Real")
-        return self._real[idx].tolist()
+        try:
+            idx = np.asarray(vrs, dtype=np.intp)
+            if self._is_real[idx].all():
+                return self._real[idx].tolist()
+        except Exception:  # noqa: BLE001
+            pass
+        self.log(f"fmi2GetReal: value references {list(vrs)} are not all Real variables "
+                 "(NaN returned)", Fmi2Status.error)
+        return [math.nan] * len(vrs)
 
     def set_real(self, vrs, values):
-        idx = np.asarray(vrs, dtype=np.intp)
-        if not self._is_real[idx].all():
-            raise TypeError(f"value references {list(vrs)} are not all of type Real")
-        self._real[idx] = values
+        try:
+            idx = np.asarray(vrs, dtype=np.intp)
+            if self._is_real[idx].all():
+                self._real[idx] = values
+                return
+        except Exception:  # noqa: BLE001
+            pass
+        self.log(f"fmi2SetReal: value references {list(vrs)} are not all Real variables "
+                 "(ignored)", Fmi2Status.error)
+
+    def _other_get(self, vrs, typ, default):
+        out = []
+        for vr in vrs:
+            try:
+                row = self._vars[vr]
+                ok = row["type"] == typ
+            except Exception:  # noqa: BLE001
+                ok = False
+            if not ok:
+                self.log(f"fmi2Get{typ}: value reference {vr} is not a {typ} variable",
+                         Fmi2Status.error)
+            out.append(self._other[vr] if ok else default)
+        return out
+
+    def _other_set(self, vrs, values, typ, cast):
+        for vr, v in zip(vrs, values):
+            try:
+                ok = self._vars[vr]["type"] == typ
+            except Exception:  # noqa: BLE001
+                ok = False
+            if ok:
+                self._other[vr] = cast(v)
+            else:
+                self.log(f"fmi2Set{typ}: value reference {vr} is not a {typ} variable (ignored)",
+                         Fmi2Status.error)
+
+    def get_integer(self, vrs):
+        return [int(x) for x in self._other_get(vrs, "Integer", 0)]
+
+    def get_boolean(self, vrs):
+        return [bool(x) for x in self._other_get(vrs, "Boolean", False)]
+
+    def get_string(self, vrs):
+        return [str(x) for x in self._other_get(vrs, "String", "")]
+
+    def set_integer(self, vrs, values):
+        self._other_set(vrs, values, "Integer", int)
+
+    def set_boolean(self, vrs, values):
+        self._other_set(vrs, values, "Boolean", bool)
+
+    def set_string(self, vrs, values):
+        self._other_set(vrs, values, "String", str)
 
     # ------------------------------------------------------------------ life cycle
     def exit_initialization_mode(self):
@@ -316,11 +370,10 @@ class SwingFailureController_FMU(Fmi2Slave):
             self._h = cfg.control_step
             self._target_applied = self._vec("target").copy()
             self._failed = None
-        except Exception as exc:  # noqa: BLE001 - every reason is logged, then the call fails
+        except Exception as exc:  # noqa: BLE001 - the reason is logged; never raised (see top)
             self._ctrl = None
             self._failed = f"invalid parameters: {_one_line(exc)}"
             self.log(f"exitInitializationMode: {self._failed}", Fmi2Status.error)
-            raise _InitError(self._failed) from None
 
     def _config(self) -> ControllerConfig:
         bad = _range_problem(self._vars, self._real, self._other)

@@ -11,10 +11,14 @@ default model (``N_JOINTS`` = 7 arm joints, ``N_BODIES`` = 8 bodies incl. the ba
 
 Life cycle
 ----------
-* parameters are collected until ``exitInitializationMode``; there the plant object is created
-  (the only place a bad parameter or a missing model file can be reported: it is logged with
-  status Error and the call fails; pythonfmu 0.7.0 turns any Python exception into ``fmi2Fatal``,
-  there is no way for Python code to return ``fmi2Error``);
+* parameters are collected until ``exitInitializationMode``; there the plant object is created.
+  A bad parameter (outside its declared min/max, not finite) or a missing/unusable model file is
+  logged there with status Error, and from then on every ``doStep`` returns ``fmi2Discard`` with
+  the same reason. Python code in a pythonfmu 0.7.0 FMU cannot return ``fmi2Error``: any exception
+  becomes ``fmi2Fatal``, after which ``fmi2FreeInstance`` double-frees Python objects and crashes
+  the host (reproduced). So no callback of this module ever raises; a master that wants Error
+  semantics reads the Error-status log message of exitInitializationMode (the freeswing master
+  does and stops with that reason);
 * ``doStep(t, h)`` advances the plant by h = N * ``step_size`` with the torque inputs held
   (zero-order hold). Non-finite inputs, a step size that is not a whole number of internal
   steps, a time that does not match the plant clock, or any numerical trouble are logged and
@@ -198,10 +202,6 @@ _OUTPUT_NAMES = ("q", "qd", "base_pos", "base_vel", "base_quat", "base_omega", "
                  "eef_pos", "tau_applied", "momentum_lin", "momentum_ang")
 
 
-class _InitError(RuntimeError):
-    """Raised out of exitInitializationMode after the reason was logged (pythonfmu -> Fatal)."""
-
-
 class FreeFloatingManipulator(Fmi2Slave):
     """FMI 2.0 co-simulation slave around :class:`plant.FreeFloatingPlant`."""
 
@@ -259,21 +259,80 @@ class FreeFloatingManipulator(Fmi2Slave):
         return self._other[self._slices[base]]
 
     # ------------------------------------------------------------------ fast accessors
+    # Every FMI callback below is exception-safe: with pythonfmu 0.7.0 a Python exception
+    # becomes fmi2Fatal, after which fmi2FreeInstance double-frees Python objects (a host crash).
     def get_real(self, vrs):
-        idx = np.asarray(vrs, dtype=np.intp)
-        if not self._is_real[idx].all():
-            raise TypeError(f"value references {list(vrs)} are not all of type Real")
-        return self._real[idx].tolist()
+        try:
+            idx = np.asarray(vrs, dtype=np.intp)
+            if self._is_real[idx].all():
+                return self._real[idx].tolist()
+        except Exception:  # noqa: BLE001
+            pass
+        self.log(f"fmi2GetReal: value references {list(vrs)} are not all Real variables "
+                 "(NaN returned)", Fmi2Status.error)
+        return [math.nan] * len(vrs)
 
     def set_real(self, vrs, values):
-        idx = np.asarray(vrs, dtype=np.intp)
-        if not self._is_real[idx].all():
-            raise TypeError(f"value references {list(vrs)} are not all of type Real")
-        self._real[idx] = values
+        try:
+            idx = np.asarray(vrs, dtype=np.intp)
+            if self._is_real[idx].all():
+                self._real[idx] = values
+                return
+        except Exception:  # noqa: BLE001
+            pass
+        self.log(f"fmi2SetReal: value references {list(vrs)} are not all Real variables "
+                 "(ignored)", Fmi2Status.error)
+
+    def _other_get(self, vrs, typ, default):
+        out = []
+        for vr in vrs:
+            try:
+                row = self._vars[vr]
+                ok = row["type"] == typ
+            except Exception:  # noqa: BLE001
+                ok = False
+            if not ok:
+                self.log(f"fmi2Get{typ}: value reference {vr} is not a {typ} variable",
+                         Fmi2Status.error)
+            out.append(self._other[vr] if ok else default)
+        return out
+
+    def _other_set(self, vrs, values, typ, cast):
+        for vr, v in zip(vrs, values):
+            try:
+                ok = self._vars[vr]["type"] == typ
+            except Exception:  # noqa: BLE001
+                ok = False
+            if ok:
+                self._other[vr] = cast(v)
+            else:
+                self.log(f"fmi2Set{typ}: value reference {vr} is not a {typ} variable (ignored)",
+                         Fmi2Status.error)
+
+    def get_integer(self, vrs):
+        return [int(x) for x in self._other_get(vrs, "Integer", 0)]
+
+    def get_boolean(self, vrs):
+        return [bool(x) for x in self._other_get(vrs, "Boolean", False)]
+
+    def get_string(self, vrs):
+        return [str(x) for x in self._other_get(vrs, "String", "")]
+
+    def set_integer(self, vrs, values):
+        self._other_set(vrs, values, "Integer", int)
+
+    def set_boolean(self, vrs, values):
+        self._other_set(vrs, values, "Boolean", bool)
+
+    def set_string(self, vrs, values):
+        self._other_set(vrs, values, "String", str)
 
     # ------------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self._t_start = float(start_time or 0.0)
+        try:
+            self._t_start = float(start_time or 0.0)
+        except Exception:  # noqa: BLE001
+            self._t_start = 0.0
 
     def exit_initialization_mode(self):
         try:
@@ -288,10 +347,10 @@ class FreeFloatingManipulator(Fmi2Slave):
             self._step = float(cfg.step_size)
             self._publish()
             self._failed = None
-        except Exception as exc:  # noqa: BLE001 - every reason is logged, then the call fails
+        except Exception as exc:  # noqa: BLE001 - the reason is logged; never raised (see top)
+            self._plant = None
             self._failed = f"invalid parameters: {_one_line(exc)}"
             self.log(f"exitInitializationMode: {self._failed}", Fmi2Status.error)
-            raise _InitError(self._failed) from None
 
     def _config(self) -> PlantConfig:
         bad = _range_problem(self._vars, self._real, self._other)
@@ -374,17 +433,28 @@ class FreeFloatingManipulator(Fmi2Slave):
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
-        return dict(plant=None if self._plant is None else copy.deepcopy(self._plant.get_state()),
-                    real=self._real.copy(), other=list(self._other), failed=self._failed,
-                    t_start=self._t_start)
+        try:
+            return dict(plant=None if self._plant is None else copy.deepcopy(self._plant.get_state()),
+                        real=self._real.copy(), other=list(self._other), failed=self._failed,
+                        t_start=self._t_start)
+        except Exception as exc:  # noqa: BLE001
+            self.log(f"fmi2GetFMUstate: {_one_line(exc)}", Fmi2Status.error)
+            return None
 
     def _set_fmu_state(self, state):
-        self._real[:] = state["real"]
-        self._other[:] = state["other"]
-        self._failed = state["failed"]
-        self._t_start = state["t_start"]
-        if state["plant"] is not None and self._plant is not None:
-            self._plant.set_state(copy.deepcopy(state["plant"]))
+        try:
+            if state is None:
+                raise ValueError("not a state of this FMU (fmi2GetFMUstate had failed)")
+            if (state["plant"] is None) != (self._plant is None):
+                raise ValueError("the state was taken in another initialisation phase")
+            if state["plant"] is not None:
+                self._plant.set_state(copy.deepcopy(state["plant"]))
+            self._real[:] = state["real"]
+            self._other[:] = state["other"]
+            self._failed = state["failed"]
+            self._t_start = state["t_start"]
+        except Exception as exc:  # noqa: BLE001
+            self.log(f"fmi2SetFMUstate: {_one_line(exc)} (state not restored)", Fmi2Status.error)
 
 
 # ----------------------------------------------------------------------------- helpers

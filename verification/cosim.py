@@ -37,7 +37,6 @@ import math
 import shutil
 import tempfile
 import time
-from ctypes import byref
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +69,7 @@ class CosimInitError(FreeswingInputError):
 # ----------------------------------------------------------------------------- FMU files
 _EXTRACTED: dict = {}
 _TMP_ROOT = None
+_LEAKED: list = []            # instances that returned fmi2Fatal (never freed, see close())
 
 
 def _cleanup():
@@ -147,11 +147,10 @@ class FmuInstance:
         cb.logger = fmi2CallbackLoggerTYPE(self._on_log)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(byref(cb))
-        except Exception:  # noqa: BLE001 - messages then arrive unformatted, still readable
-            pass
+        # No fmpy.logging.addLoggerProxy: its native proxy keeps ONE global Python logger (the
+        # last registered), so with two instances every message would land in the last one's
+        # log. pythonfmu passes each message as the format string without arguments, so the
+        # callback can take it as it is.
         self._callbacks = cb
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
@@ -248,23 +247,38 @@ class FmuInstance:
                 else:
                     self.call("fmi2SetString", f.fmi2SetString, c, vr_arr, n,
                               (ctypes.c_char_p * n)(*[str(x).encode("utf-8") for x in vals]))
+            mark = len(self.logs)
             self.call("fmi2ExitInitializationMode", f.fmi2ExitInitializationMode, c)
+            errors = [m for s_, _c, m in self.logs[mark:] if s_ >= 3]
+            if errors:
+                # the freeswing FMUs report rejected parameters by an Error-status message at
+                # exitInitializationMode (pythonfmu 0.7.0 cannot return fmi2Error safely)
+                raise FmiStatusError(self.name, "fmi2ExitInitializationMode", 3, self.reason(mark))
         except FmiStatusError as exc:
             raise CosimInitError(
                 f"{self.path.name} ({self.name}): {exc.call} returned {_STATUS[exc.status]}: "
                 f"{exc.message or 'no reason logged'}") from None
 
     def close(self) -> None:
-        """Terminate (unless Fatal) and free the instance; never raises."""
+        """Terminate and free the instance; never raises.
+
+        After fmi2Fatal nothing is called (FMI 2.0: the instance is unusable), not even
+        fmi2FreeInstance: with pythonfmu 0.7.0 it would double-free Python objects and crash the
+        process. The instance is leaked instead.
+        """
         if not self._alive:
             return
         self._alive = False
+        if self.fatal:
+            _LEAKED.append(self)          # keep the callbacks alive as long as the library is
+            return
         try:
-            if not self.fatal:
-                try:
-                    self.call("fmi2Terminate", self.fmu.fmi2Terminate, self.c)
-                except FmiStatusError:
-                    pass
+            try:
+                self.call("fmi2Terminate", self.fmu.fmi2Terminate, self.c)
+            except FmiStatusError:
+                if self.fatal:
+                    _LEAKED.append(self)
+                    return
             self.fmu.freeInstance()
         except Exception:  # noqa: BLE001 - closing must not mask the run's result
             pass
