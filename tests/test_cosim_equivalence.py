@@ -1,0 +1,92 @@
+"""The co-simulation master against the in-process loop, and its status handling.
+
+Same step ordering (Gauss-Seidel, controller first): the FMU run and run_inprocess must agree to
+1e-9 on every trace (in rad for angles; in practice they are bit-identical: the FMUs run the same
+objects on the same float64 values).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from fmu_fixtures import built, short_scenario  # noqa: F401
+from verification.cosim import CosimInitError, run_cosim
+from verification.errors import FreeswingInputError
+from verification.loop import run_inprocess
+
+pytestmark = pytest.mark.req("FMU-CMP-001")
+
+TOL = 1e-9
+
+
+def _fmus(built):
+    return (built.plant, built.controller)
+
+
+@pytest.mark.parametrize("scenario", [
+    short_scenario(1.5),
+    short_scenario(1.0, task=2, controller="TSMC", failed_joints=(5,), target=(math.radians(50.0),),
+                   params={"eta": [1.0, 1.0]}, name="short-task2"),
+    short_scenario(0.5, controller="baseline", name="short-baseline"),
+    short_scenario(0.5, comm_step=2e-3, plant_step=1e-3, name="short-2ms",
+                   failure_time=0.2, passive_damping=2.0),
+], ids=["task1-AFTSMC", "task2-TSMC", "baseline", "2ms-delayed-failure"])
+def test_cosim_equals_inprocess(built, scenario):
+    co = run_cosim(scenario, fmus=_fmus(built))
+    ref = run_inprocess(scenario)
+    assert co.meta["status"] == "ok" and ref.meta["status"] == "ok"
+    assert len(co.t) == len(ref.t) == scenario.n_steps + 1
+    assert np.array_equal(co.t, ref.t)
+    assert set(co.signals) == set(ref.signals)
+    for name in ref.signals:
+        assert co[name].shape == ref[name].shape, name
+        assert float(np.max(np.abs(co[name] - ref[name]))) <= TOL, name
+    # the run is not trivial: the passive joints move and torque is commanded
+    assert np.ptp(co["q"][:, scenario.passive_index]) > 1e-6
+    assert np.max(np.abs(co["tau"])) > 1.0
+
+
+def test_jacobi_scheme_delays_the_torque_by_one_step(built):
+    sc = short_scenario(0.3)
+    gs = run_cosim(sc, fmus=_fmus(built))
+    ja = run_cosim(sc, fmus=_fmus(built), scheme="jacobi")
+    # Jacobi: the plant's first step has zero command (only the disturbance, 0 at t = 0)
+    assert np.array_equal(ja["tau_applied"][1], np.zeros(7))
+    assert not np.array_equal(gs["tau_applied"][1], np.zeros(7))
+    # the torque applied over [t_k, t_k+1] is the command of t_(k-1) (Jacobi) or t_k
+    # (Gauss-Seidel), plus the same disturbance at t_k
+    active = [0, 1, 2, 4, 5, 6]
+    for k in (1, 50, 200):
+        dist_ja = ja["tau_applied"][k + 1][active] - ja["tau"][k - 1][active]
+        dist_gs = gs["tau_applied"][k + 1][active] - gs["tau"][k][active]
+        assert np.allclose(dist_ja, dist_gs, rtol=0, atol=1e-9), k
+        assert np.max(np.abs(dist_gs)) > 0.0 or k == 1
+    assert np.max(np.abs(ja["q"] - gs["q"])) > 0.0
+
+
+def test_unknown_scheme_and_missing_fmus(built, tmp_path):
+    with pytest.raises(FreeswingInputError):
+        run_cosim(short_scenario(0.01), fmus=_fmus(built), scheme="leapfrog")
+    with pytest.raises(FreeswingInputError, match="not found"):
+        run_cosim(short_scenario(0.01), fmu_dir=tmp_path)
+
+
+def test_rejected_parameters_stop_with_the_fmu_reason(built):
+    sc = short_scenario(0.1, passive_damping=-1.0)        # negative friction: the plant FMU's min
+    with pytest.raises(CosimInitError, match="passive_damping"):
+        run_cosim(sc, fmus=_fmus(built))
+    with pytest.raises(FreeswingInputError, match="params"):
+        run_cosim(short_scenario(0.1, params={"no_such_gain": 1.0}), fmus=_fmus(built))
+
+
+def test_discard_during_stepping_ends_the_trace_with_the_reason(built):
+    """A diverging plant (a huge step on a stiff setting) is discarded: the run stops there, the
+    trace keeps the good samples and names the FMU, the call, the time and the logged reason."""
+    sc = short_scenario(1.0, name="diverge", params={"eta": 0.3, "tau_max": 1e300, "k": 1e12})
+    tr = run_cosim(sc, fmus=_fmus(built))
+    assert tr.meta["status"] != "ok"
+    assert tr.meta["status"].startswith("discard:")
+    assert "fmi2DoStep" in tr.meta["status"]
+    assert len(tr.t) < sc.n_steps + 1
+    assert tr.finite()
