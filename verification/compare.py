@@ -87,6 +87,11 @@ REDUCTION_REQUIRED_PCT = 40.0
 SLIDE_EPS = math.radians(0.1)
 #: the null-space damping sweep of model-and-control.md §8, 1/s
 K_N_SWEEP = (0.0, 0.2, 0.5)
+#: supplementary sensitivity (not the study): these task-1 runs again with the disturbance scaled
+DIST_SCALES = (0.25, 0.5)
+DIST_SCALE_RUNS = ("t1-tsmc-1.5", "t1-tsmc-0.1", "t1-aftsmc-0.1", "t1-aftsmc-0.3")
+#: a run has diverged from the first sample with a torque clip or a passive error above this, deg
+DIVERGED_ERR_DEG = 45.0
 #: decimation of the stored figure traces and of the delta evaluation, s
 FIG_DT = 0.01
 
@@ -158,12 +163,15 @@ _SPECS = {s.key: s for s in SEED_RUNS + BASELINE_RUNS}
 #: every field of one run in compare.json, with its JSON type(s)
 RUN_FIELDS = {
     "key": str, "label": str, "task": int, "controller": str, "eta": (float, type(None)),
-    "K_n": float, "headline": bool, "status": str,
+    "K_n": float, "dist_scale": float, "headline": bool, "status": str,
     "converged": bool, "completes": bool, "settle_time_s": (float, type(None)),
+    "first_in_tol_s": (float, type(None)), "diverged_at_s": (float, type(None)),
     "final_abs_err_deg": float, "max_track_err_deg": float,
     "peak_abs_torque_Nm": float, "peak_torque_Nm": float, "peak_torque_joint": int,
     "peak_torque_time_s": float, "max_base_att_err_deg": float, "overshoot_deg": float,
-    "max_abs_s_steady": (float, type(None)), "sigma_min_range": list, "saturated_steps": int,
+    "max_abs_s_steady": (float, type(None)), "sigma_min_range": list,
+    "sigma_min_before_divergence": (float, type(None)), "saturated_steps": int,
+    "max_active_rate_rad_s": float, "max_active_excursion_deg": float,
     "reaching": list, "delta": dict, "seed": dict, "criteria": dict, "wall_time_s": float,
     "scenario": dict,
 }
@@ -187,21 +195,29 @@ def headline_k_n(scenario: Scenario) -> float:
     raise FreeswingInputError("ControllerConfig has no field 'K_n'; cannot pick the headline K_n")
 
 
-def _job_scenario(spec: RunSpec, K_n: float, base: Scenario) -> Scenario:
+def _job_scenario(spec: RunSpec, K_n: float, base: Scenario, dist_scale: float = 1.0) -> Scenario:
     params = {"K_n": float(K_n)}
     if spec.eta is not None:
         params["eta"] = float(spec.eta)
-    name = f"{spec.key}-Kn{K_n:g}"
-    return base.replace(controller=spec.controller, name=name, params=params)
+    name = f"{spec.key}-Kn{K_n:g}" + ("" if dist_scale == 1.0 else f"-dist{dist_scale:g}")
+    sc = base.replace(controller=spec.controller, name=name, params=params)
+    if dist_scale != 1.0:
+        sc = sc.replace(dist_amplitude=_scaled(sc.dist_amplitude, dist_scale),
+                        dist_bias=_scaled(sc.dist_bias, dist_scale))
+    return sc
+
+
+def _scaled(v, f):
+    return tuple(float(x) * f for x in v) if isinstance(v, tuple) else float(v) * f
 
 
 def plan_jobs(quick: bool = False, *, duration: float | None = None, keys=None) -> list:
-    """The study's runs as ``(spec, K_n, headline, scenario)`` tuples.
+    """The study's runs as ``(spec, K_n, headline, scenario, dist_scale)`` tuples.
 
     Parameters
     ----------
     quick : bool
-        Headline K_n only (no sweep).
+        Headline K_n only (no K_n sweep, no disturbance-scale sensitivity).
     duration : float, optional
         Override the scenario duration (s), e.g. for shortened tests.
     keys : iterable of str, optional
@@ -218,7 +234,10 @@ def plan_jobs(quick: bool = False, *, duration: float | None = None, keys=None) 
         k0 = headline_k_n(base)
         sweep = [k0] if (quick or spec.controller == "baseline") else sorted(set(K_N_SWEEP) | {k0})
         for K_n in sweep:
-            jobs.append((spec, float(K_n), K_n == k0, _job_scenario(spec, K_n, base)))
+            jobs.append((spec, float(K_n), K_n == k0, _job_scenario(spec, K_n, base), 1.0))
+        if not quick and spec.key in DIST_SCALE_RUNS:
+            for f in DIST_SCALES:
+                jobs.append((spec, float(k0), False, _job_scenario(spec, k0, base, f), float(f)))
     return jobs
 
 
@@ -277,6 +296,17 @@ def run_metrics(trace: Trace, *, b: float, duration: float, tol_deg: float = CON
     att = np.linalg.norm(trace["base_att_err"], axis=1) * _DEG
     max_att = float(np.max(att)) if att.size else 0.0
 
+    first_in = np.flatnonzero(emax <= tol_deg)
+    sat = trace["saturated"][:, 0] if "saturated" in trace.signals else np.zeros(len(t))
+    bad = np.flatnonzero((sat > 0) | (emax > DIVERGED_ERR_DEG))
+    diverged_at = float(t[bad[0]]) if bad.size else (None if ok_run else float(t[-1]))
+
+    pre = t < diverged_at if diverged_at is not None else np.ones(len(t), bool)
+    pre[0] = True
+    qa = trace["q"][:, act][pre]
+    rate = float(np.max(np.abs(trace["qd"][:, act][pre]))) if "qd" in trace.signals else 0.0
+    excursion = float(np.max(np.abs(qa - qa[0])) * _DEG)
+
     steady = t >= deadline
     s = trace["s"]
     s_steady = float(np.max(np.abs(s[steady]))) if ok_run and np.any(steady) else None
@@ -290,6 +320,8 @@ def run_metrics(trace: Trace, *, b: float, duration: float, tol_deg: float = CON
         "converged": converged,
         "completes": bool(converged and max_att <= base_bound_deg),
         "settle_time_s": settle,
+        "first_in_tol_s": float(t[first_in[0]]) if first_in.size else None,
+        "diverged_at_s": diverged_at,
         "final_abs_err_deg": float(emax[-1]),
         "max_track_err_deg": track,
         "peak_abs_torque_Nm": float(abs(ta[k, c])),
@@ -299,7 +331,9 @@ def run_metrics(trace: Trace, *, b: float, duration: float, tol_deg: float = CON
         "max_base_att_err_deg": max_att,
         "overshoot_deg": overshoot,
         "max_abs_s_steady": s_steady,
-        "saturated_steps": int(np.max(trace["saturated"])) if "saturated" in trace.signals else 0,
+        "saturated_steps": int(np.count_nonzero(sat > 0)),
+        "max_active_rate_rad_s": rate,
+        "max_active_excursion_deg": excursion,
         "reaching": reaching_and_sliding(trace, b=b, task=task),
         "criteria": {"tol_deg": tol_deg, "deadline_s": deadline, "base_bound_deg": base_bound_deg,
                      "steady_window_s": [deadline, duration], "slide_eps_deg": SLIDE_EPS * _DEG},
@@ -430,10 +464,16 @@ def lumped_delta(trace: Trace, scenario: Scenario, *, stride: int = 10, models=N
     return {"t": trace.t[idx], "delta": delta, "delta_dist": ddist}
 
 
+#: early window of the delta statistics (configuration still near q0), s
+DELTA_EARLY_S = 10.0
+
+
 def _delta_summary(d: dict, eta) -> dict:
     dl, dd = d["delta"], d["delta_dist"]
     dm = dl - dd
+    early = d["t"] < DELTA_EARLY_S
     res = {
+        "max_abs_early": [float(v) for v in np.max(np.abs(dl[early]), axis=0)],
         "max_abs": [float(v) for v in np.max(np.abs(dl), axis=0)],
         "max_abs_dist": [float(v) for v in np.max(np.abs(dd), axis=0)],
         "max_abs_model": [float(v) for v in np.max(np.abs(dm), axis=0)],
@@ -540,7 +580,7 @@ def _decimate(trace: Trace, stride: int) -> Trace:
 
 def _execute(job) -> dict:
     """Worker: run one scenario, return its metrics, delta and a decimated trace (picklable)."""
-    spec, K_n, headline, sc = job
+    spec, K_n, headline, sc, dist_scale = job
     from .loop import build_pair, run_inprocess
     t0 = time.perf_counter()
     plant, ctrl = build_pair(sc)
@@ -549,14 +589,21 @@ def _execute(job) -> dict:
     wall = time.perf_counter() - t0
     b = float(sc.param_dict().get("b", 0.03))
     res = {"key": spec.key, "label": spec.label, "task": spec.task, "controller": spec.controller,
-           "eta": spec.eta, "K_n": float(K_n), "headline": bool(headline)}
+           "eta": spec.eta, "K_n": float(K_n), "dist_scale": float(dist_scale), "headline": bool(headline)}
     res.update(run_metrics(trace, b=b, duration=sc.duration))
-    sig = np.asarray(rec.sigma, dtype=float)
-    sig = sig[np.isfinite(sig)]
-    res["sigma_min_range"] = [float(sig.min()), float(sig.max())] if sig.size else [None, None]
+    sig = np.asarray(rec.sigma, dtype=float)[: len(trace.t)]
+    t_div = res["diverged_at_s"]
+    healthy = trace.t < t_div if t_div is not None else np.ones(len(trace.t), bool)
+    fin = np.isfinite(sig)
+    res["sigma_min_range"] = [float(sig[fin].min()), float(sig[fin].max())] if fin.any() else [None, None]
+    sh = sig[fin & healthy]
+    res["sigma_min_before_divergence"] = float(sh.min()) if (t_div is not None and sh.size) else None
     stride = max(1, int(round(FIG_DT / sc.comm_step)))
     dl = lumped_delta(trace, sc, stride=stride, models=(plant.model, _nominal_model(sc)))
-    res["delta"] = _delta_summary(dl, spec.eta)
+    keep = dl["t"] < t_div if t_div is not None else np.ones(len(dl["t"]), bool)
+    keep[0] = True
+    res["delta"] = _delta_summary({k: v[keep] for k, v in dl.items()}, spec.eta)
+    res["delta"]["window_s"] = [0.0, float(dl["t"][keep][-1])]
     res["seed"] = {"fig": spec.seed_fig, "peak_Nm": spec.seed_peak, "reduction_pct": spec.seed_reduction_pct,
                    "reference": spec.reference, "outcome": spec.seed_outcome}
     res["wall_time_s"] = float(wall)
@@ -577,7 +624,7 @@ def reduction_pct(peak: float, reference_peak: float) -> float:
 
 
 def _by_key(runs, K_n) -> dict:
-    return {r["key"]: r for r in runs if abs(r["K_n"] - K_n) < 1e-12}
+    return {r["key"]: r for r in runs if abs(r["K_n"] - K_n) < 1e-12 and r.get("dist_scale", 1.0) == 1.0}
 
 
 def evaluate_claims(runs, K_n: float) -> list:
@@ -718,9 +765,13 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
     H = [r for r in runs if r["headline"]]
     HK = {r["key"]: r for r in H}
     w("## 2. The study against the seed (headline K_n)\n")
+    w(f"*first ≤ tol*: first time the passive error is within {CONV_TOL_DEG:g}°; *diverged at*: first sample with a "
+      f"torque clip (|τ| = tau_max) or a passive error above {DIVERGED_ERR_DEG:g}° (– if never). σ_min: the "
+      "controller's dynamic coupling degree σ_min(A) over the run.\n")
     w("| run (seed fig.) | seed outcome | seed peak (N·m) | our peak (N·m, joint, t) | seed reduction | our reduction "
-      "| converged | settle (s) | final err (°) | overshoot (°) | steady max\\|s\\| | max base att (°) | σ_min range |")
-    w("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+      "| converged | settle (s) | final err (°) | overshoot (°) | steady max\\|s\\| | max base att (°) | σ_min range "
+      "| first ≤ tol (s) | diverged at (s) | max active-joint excursion (°) / rate (rad/s) before divergence |")
+    w("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for spec in SEED_RUNS + BASELINE_RUNS:
         r = HK.get(spec.key)
         if r is None:
@@ -736,7 +787,9 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
           f"{r['peak_torque_Nm']:.2f} (j{r['peak_torque_joint']}, {r['peak_torque_time_s']:.3f} s) | {seed_red} | "
           f"{_f(ours_red, '{:.2f} %')} | {_f(r['completes'] if r['task'] == 2 else r['converged'])} | "
           f"{_f(r['settle_time_s'])} | {r['final_abs_err_deg']:.3f} | {r['overshoot_deg']:.3f} | "
-          f"{_f(r['max_abs_s_steady'], '{:.2e}')} | {r['max_base_att_err_deg']:.4f} | {sig} |")
+          f"{_f(r['max_abs_s_steady'], '{:.2e}')} | {r['max_base_att_err_deg']:.4f} | {sig} | "
+          f"{_f(r['first_in_tol_s'])} | {_f(r['diverged_at_s'])} | "
+          f"{r['max_active_excursion_deg']:.1f} / {r['max_active_rate_rad_s']:.3f} |")
     w("\n† The seed prints −63.19 % for AFTSMC η=0.1, but its own peaks give 1 − 1325.19/3671.77 = "
       f"{reduction_pct(-1325.19, -3671.77):.2f} %; the printed figure is a digit transposition (63.91 → 63.19). "
       "We quote 63.91 %. The other two check: 1 − 1879.21/3671.77 = "
@@ -761,6 +814,12 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
             row += f" {'–' if h is None else ('✓' if h else '✗')} |"
         w(row)
     w("")
+    hc = {c["id"]: c for c in head_claims}
+    if hc.get("C2", {}).get("holds") and hc.get("C1", {}).get("holds") is False:
+        w("Note: C2 holds only trivially here: TSMC η=1.5 does not converge either (C1), so the η = 0.1 failure "
+          "does not discriminate between the two gains on our model.\n")
+    if hc.get("C7", {}).get("holds") and not (hc.get("C3", {}).get("holds") and hc.get("C4", {}).get("holds")):
+        w("Note: C7 compares overshoots of runs that did not both converge; read it with C3/C4.\n")
     failed = [c for c in head_claims if c["required"] and c["holds"] is False]
     if failed:
         w("**Required claims that do not hold on our model at the headline K_n** (reported, not tuned away): "
@@ -775,7 +834,8 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
           "| max base att (°) | max \\|δ\\| (rad/s²) |")
         w("|---|---|---|---|---|---|---|---|---|")
         for spec in SEED_RUNS:
-            for r in sorted((r for r in runs if r["key"] == spec.key), key=lambda r: r["K_n"]):
+            for r in sorted((r for r in runs if r["key"] == spec.key and r.get("dist_scale", 1.0) == 1.0),
+                            key=lambda r: r["K_n"]):
                 w(f"| {spec.label} | {r['K_n']:g}{' (headline)' if r['headline'] else ''} | "
                   f"{_f(r['completes'] if r['task'] == 2 else r['converged'])} | {r['peak_abs_torque_Nm']:.2f} | "
                   f"{r['final_abs_err_deg']:.3f} | {r['overshoot_deg']:.3f} | {_f(r['max_abs_s_steady'], '{:.2e}')} | "
@@ -828,8 +888,11 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
           f"{dz['model_t0']['tau_peak_1.5']:.1f} N·m. (Task 2 starts on its reference, so its first command is "
           "≈ 0 and so is δ_model at t = 0.)\n")
     w("### 5.2 δ along the runs (headline K_n)\n")
-    w("| run | η | channel | max\\|δ\\| | max\\|δ_dist\\| | max\\|δ_model\\| | rms δ | share of time \\|δ\\| > η | η > max\\|δ\\|? |")
-    w("|---|---|---|---|---|---|---|---|---|")
+    w(f"Statistics over the run up to its divergence (if any); the first column over 0–{DELTA_EARLY_S:g} s only, "
+      "where the configuration is still near θ0 (where the design analysis of §5.1 was made).\n")
+    w(f"| run | η | channel | max\\|δ\\| 0–{DELTA_EARLY_S:g} s | max\\|δ\\| | max\\|δ_dist\\| | max\\|δ_model\\| | rms δ "
+      "| share of time \\|δ\\| > η | η > max\\|δ\\|? |")
+    w("|---|---|---|---|---|---|---|---|---|---|")
     for spec in SEED_RUNS:
         r = HK.get(spec.key)
         if r is None:
@@ -839,17 +902,22 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
         d = r["delta"]
         for j, name in enumerate(ch):
             frac = d.get("fraction_above_eta", [None] * len(ch))[j]
-            w(f"| {spec.label} | {spec.eta:g} | {name} | {d['max_abs'][j]:.3f} | {d['max_abs_dist'][j]:.3f} | "
+            w(f"| {spec.label} | {spec.eta:g} | {name} | {d['max_abs_early'][j]:.3f} | {d['max_abs'][j]:.3f} | "
+              f"{d['max_abs_dist'][j]:.3f} | "
               f"{d['max_abs_model'][j]:.3f} | {d['rms'][j]:.3f} | {_f(frac, '{:.0%}')} | "
               f"{'yes' if spec.eta > d['max_abs'][j] else 'no'} |")
     w("")
-    t1 = [r for r in H if r["task"] == 1 and r["controller"] != "baseline"]
-    if t1:
-        mx = max(max(r["delta"]["max_abs"]) for r in t1)
-        mn = min(max(r["delta"]["max_abs"]) for r in t1)
-        w(f"Task 1: the largest |δ| along a run (over channels) ranges over {mn:.3f}–{mx:.3f} rad/s² across the "
-          f"headline runs: {'above' if mn > 0.1 else 'NOT always above'} η = 0.1 and "
-          f"{'below' if mx < 1.5 else 'NOT below'} η = 1.5, as the study design requires.\n")
+    for task, lo, hi in ((1, 0.1, 1.5), (2, 0.05, 1.0)):
+        tr_ = [r for r in H if r["task"] == task and r["controller"] != "baseline"]
+        if not tr_:
+            continue
+        e_lo = min(max(r["delta"]["max_abs_early"]) for r in tr_)
+        e_hi = max(max(r["delta"]["max_abs_early"]) for r in tr_)
+        a_hi = max(max(r["delta"]["max_abs"]) for r in tr_)
+        w(f"Task {task}: over the first {DELTA_EARLY_S:g} s the largest |δ| of a run (over its channels) lies in "
+          f"{e_lo:.3f}–{e_hi:.3f} rad/s² across the headline runs ({'above' if e_lo > lo else 'NOT always above'} "
+          f"η = {lo:g}, {'below' if e_hi < hi else 'NOT always below'} η = {hi:g}, as designed); up to divergence "
+          f"it reaches {a_hi:.3f} rad/s² ({'below' if a_hi < hi else 'above'} η = {hi:g}).\n")
 
     # ---- reaching/sliding
     w("## 6. Reaching and sliding times (the seed's Figs. 2–3)\n")
@@ -873,8 +941,34 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
               f"{_f(None if c['e_r'] is None else c['e_r'] * _DEG, '{:.2f}')} | {_f(ps)} | {_f(c['t_eps'])} |")
     w("\nIn task 2 every channel starts inside the layer (zero initial tracking error), so it has no reaching phase.\n")
 
+    # ---- supplementary: disturbance scale
+    sup = [r for r in runs if r.get("dist_scale", 1.0) != 1.0]
+    if sup:
+        w("## 7. Supplementary (not the study): task 1 with the disturbance scaled\n")
+        w("The same task-1 runs at the headline K_n with every disturbance amplitude multiplied by a factor, to show "
+          "how the outcome depends on the disturbance level (the study itself is factor 1). max\\|δ\\| is taken "
+          "before divergence.\n")
+        w("| run | factor | converged | first ≤ tol (s) | diverged at (s) | final err (°) | peak (N·m) | overshoot (°) "
+          "| max\\|δ\\| θ4, θ6 (rad/s²) | min σ_min before divergence |")
+        w("|---|---|---|---|---|---|---|---|---|---|")
+        allr = sorted(sup + [r for r in H if r["key"] in DIST_SCALE_RUNS],
+                      key=lambda r: (DIST_SCALE_RUNS.index(r["key"]), r.get("dist_scale", 1.0)))
+        for r in allr:
+            w(f"| {r['label']} | {r.get('dist_scale', 1.0):g} | {_f(r['converged'])} | {_f(r['first_in_tol_s'])} | "
+              f"{_f(r['diverged_at_s'])} | {r['final_abs_err_deg']:.3f} | {r['peak_abs_torque_Nm']:.1f} | "
+              f"{r['overshoot_deg']:.3f} | {', '.join(f'{v:.3f}' for v in r['delta']['max_abs'])} | "
+              f"{_f(r['sigma_min_before_divergence'], '{:.3f}')} |")
+        w("")
+        for f in sorted({r["dist_scale"] for r in sup}):
+            cl = evaluate_claims([dict(r, K_n=-1.0, dist_scale=1.0) for r in sup if r["dist_scale"] == f]
+                                 + [dict(r, K_n=-1.0) for r in H if r["task"] == 1 and r["key"] not in DIST_SCALE_RUNS],
+                                 -1.0)
+            hold = [c["id"] for c in cl if c["holds"] and c["id"] in ("C1", "C2", "C3", "C4", "C5", "C6", "C7")]
+            w(f"- factor {f:g}: task-1 claims holding: {', '.join(hold) if hold else 'none'}.")
+        w("")
+
     # ---- figures
-    w("## 7. Figures\n")
+    w("## 8. Figures\n")
     for f in figures:
         w(f"- [{f}]({f})")
     w("")
@@ -904,10 +998,12 @@ def _make_figures(results: list, out: Path, headline: dict) -> list:
     H = {r["run"]["key"]: r for r in results if r["run"]["headline"]}
     for res in results:
         r = res["run"]
-        fn = f"run_{r['key']}_Kn{r['K_n']:g}.png"
+        ds = r.get("dist_scale", 1.0)
+        fn = f"run_{r['key']}_Kn{r['K_n']:g}" + ("" if ds == 1.0 else f"_dist{ds:g}") + ".png"
         b = float(r["scenario"]["params"].get("b", 0.03))
-        F.plot_run(res["trace"], out / fn, b=b,
-                   title=f"{r['label']}, K_n = {r['K_n']:g}: {'converged' if r['converged'] else 'NOT converged'}, "
+        F.plot_run(res["trace"], out / fn, b=b, t_diverged=r["diverged_at_s"],
+                   title=f"{r['label']}, K_n = {r['K_n']:g}" + ("" if ds == 1.0 else f", disturbance × {ds:g}")
+                         + f": {'converged' if r['converged'] else 'NOT converged'}, "
                          f"peak {r['peak_torque_Nm']:.1f} N·m")
         names.append(fn)
     pairs = [("sbs_task1.png", ["t1-tsmc-1.5", "t1-tsmc-0.1", "t1-aftsmc-0.1", "t1-aftsmc-0.3"],
@@ -917,7 +1013,8 @@ def _make_figures(results: list, out: Path, headline: dict) -> list:
         keys = [k for k in keys if k in H]
         if keys:
             F.plot_side_by_side([H[k]["trace"] for k in keys], [H[k]["run"]["label"] for k in keys], out / fn,
-                                title=f"{title} (headline K_n)")
+                                title=f"{title} (headline K_n)",
+                                t_diverged=[H[k]["run"]["diverged_at_s"] for k in keys])
             names.append(fn)
     # analysis figures
     p1 = next((r["run"]["scenario"]["params"] for r in results if r["run"]["task"] == 1), {})
@@ -945,12 +1042,13 @@ def _make_figures(results: list, out: Path, headline: dict) -> list:
         if key in H:
             r = H[key]["run"]
             ser.append({"label": f"{r['label']} (K_n = {r['K_n']:g})", "t": H[key]["delta_series"]["t"],
-                        "delta": H[key]["delta_series"]["delta"], "eta": r["eta"],
+                        "delta": H[key]["delta_series"]["delta"], "eta": r["eta"], "t_diverged": r["diverged_at_s"],
                         "channels": F.channel_labels(r["task"], r["scenario"]["failed_joints"])})
     if ser:
         F.plot_delta(ser, out / "delta_envelope.png", title="lumped effect δ = ÿ(truth) − ÿ(nominal) against ±η")
         names.append("delta_envelope.png")
-    sweep = [res["run"] for res in results if res["run"]["controller"] != "baseline"]
+    sweep = [res["run"] for res in results
+             if res["run"]["controller"] != "baseline" and res["run"].get("dist_scale", 1.0) == 1.0]
     if len({r["K_n"] for r in sweep}) > 1:
         F.plot_kn_sweep([{"label": r["label"], "K_n": r["K_n"], "peak_abs_torque_Nm": r["peak_abs_torque_Nm"],
                           "final_abs_err_deg": max(r["final_abs_err_deg"], 1e-4), "converged": r["converged"]}

@@ -140,7 +140,21 @@ def _panel_base(ax, trace, *, legend=True):
 
 
 # --------------------------------------------------------------------------- run figures
-def plot_run(trace, path, *, title: str, b: float = 0.03) -> Path:
+def _mark_divergence(axes, trace, t_div):
+    """Dashed line at the divergence time; passive-angle panel limited to target +-90 deg after it."""
+    if t_div is None:
+        return
+    for a in axes:
+        a.axvline(t_div, color="r", ls="--", lw=0.9)
+    tgt = np.asarray(trace.meta["target"], dtype=float) * _DEG
+    q0 = trace["q"][0, trace.passive_index] * _DEG
+    lo, hi = min(tgt.min(), q0.min()) - 90.0, max(tgt.max(), q0.max()) + 90.0
+    axes[0].set_ylim(lo, hi)
+    axes[0].annotate(f"diverged at {t_div:.2f} s", (t_div, hi), fontsize=7, color="r",
+                     xytext=(-4, -12), textcoords="offset points", ha="right")
+
+
+def plot_run(trace, path, *, title: str, b: float = 0.03, t_diverged=None) -> Path:
     """One run: passive angles/targets, sliding variables, active torques, base attitude.
 
     Parameters
@@ -154,12 +168,15 @@ def plot_run(trace, path, *, title: str, b: float = 0.03) -> Path:
         Figure title.
     b : float
         Boundary-layer width drawn in the s panel.
+    t_diverged : float, optional
+        Time the run diverged (s): marked, and the angle panel limited to target +-90 deg.
     """
     fig, ax = _new(2, 2, 11.0, 7.0)
     _panel_passive(ax[0, 0], trace)
     _panel_s(ax[0, 1], trace, b)
     _panel_tau(ax[1, 0], trace)
     _panel_base(ax[1, 1], trace)
+    _mark_divergence([ax[0, 0], ax[0, 1], ax[1, 0], ax[1, 1]], trace, t_diverged)
     for a in ax.flat:
         a.set_xlabel("t (s)")
         a.grid(alpha=0.3)
@@ -167,11 +184,13 @@ def plot_run(trace, path, *, title: str, b: float = 0.03) -> Path:
     return _save(fig, path)
 
 
-def plot_side_by_side(traces, labels, path, *, title: str, b: float = 0.03) -> Path:
+def plot_side_by_side(traces, labels, path, *, title: str, b: float = 0.03, t_diverged=None) -> Path:
     """Runs in columns (e.g. TSMC vs AFTSMC), rows: passive angles, s, torques, base attitude.
 
-    The y-limits of each row are shared so that torque levels compare at a glance.
+    The y-limits of each row are shared so that torque levels compare at a glance; ``t_diverged``
+    (one value or None per run) marks diverged runs, whose rows then do not set the shared limits.
     """
+    t_diverged = list(t_diverged) if t_diverged is not None else [None] * len(traces)
     nc = len(traces)
     fig, ax = _new(4, nc, 4.6 * nc, 11.0)
     for c, (tr, lab) in enumerate(zip(traces, labels)):
@@ -181,12 +200,16 @@ def plot_side_by_side(traces, labels, path, *, title: str, b: float = 0.03) -> P
         _panel_base(ax[3, c], tr, legend=(c == 0))
         ax[0, c].set_title(lab)
         ax[3, c].set_xlabel("t (s)")
+    ok = [c for c in range(nc) if t_diverged[c] is None] or list(range(nc))
     for r in range(4):
-        lo = min(a.get_ylim()[0] for a in ax[r])
-        hi = max(a.get_ylim()[1] for a in ax[r])
-        for a in ax[r]:
-            a.set_ylim(lo, hi)
+        lo = min(ax[r, c].get_ylim()[0] for c in ok)
+        hi = max(ax[r, c].get_ylim()[1] for c in ok)
+        for c, a in enumerate(ax[r]):
+            if c in ok:
+                a.set_ylim(lo, hi)
             a.grid(alpha=0.3)
+    for c in range(nc):
+        _mark_divergence(list(ax[:, c]), traces[c], t_diverged[c])
     fig.suptitle(title)
     return _save(fig, path)
 
@@ -278,7 +301,8 @@ def plot_delta(series, path, *, title: str) -> Path:
     ----------
     series : iterable of dict
         One per run: ``label``, ``t`` (N,), ``delta`` (N, m) rad/s², ``eta`` (float or None),
-        ``channels`` (m names).
+        ``channels`` (m names), optionally ``t_diverged`` (s: the y-range then covers the samples
+        before it).
     """
     series = list(series)
     fig, ax = _new(len(series), 1, 9.0, 2.8 * max(1, len(series)))
@@ -290,6 +314,14 @@ def plot_delta(series, path, *, title: str) -> Path:
         if sr.get("eta") is not None:
             a.axhline(sr["eta"], color="r", ls="--", lw=0.9, label=f"±η = {sr['eta']:g}")
             a.axhline(-sr["eta"], color="r", ls="--", lw=0.9)
+        td = sr.get("t_diverged")
+        if td is not None:
+            pre = np.asarray(sr["t"]) < td
+            top = max(np.max(np.abs(d[pre])) if pre.any() else 0.0, sr.get("eta") or 0.0) * 1.3 + 1e-6
+            a.set_ylim(-top, top)
+            a.axvline(td, color="k", ls=":", lw=0.9)
+            a.annotate(f"diverged at {td:.2f} s (clipped)", (td, top), fontsize=7, xytext=(-4, -12),
+                       textcoords="offset points", ha="right")
         a.set_ylabel("δ (rad/s²)")
         a.set_title(sr["label"], fontsize=9)
         a.grid(alpha=0.3)
