@@ -264,6 +264,8 @@ class SwingFailureController_FMU(Fmi2Slave):
                 self._other[vr] = row["start"]
             self._register(row)
         self._slices = {k: slice(a, b) for k, (a, b) in slices.items()}
+        self._in_block = slice(self._slices["q"].start, self._slices["base_vel"].stop)
+        self._idx_cache = {}
         self._ctrl = None
         self._failed = None
         self._m = 0
@@ -293,10 +295,23 @@ class SwingFailureController_FMU(Fmi2Slave):
 
     # Every FMI callback below is exception-safe: with pythonfmu 0.7.0 a Python exception
     # becomes fmi2Fatal, after which fmi2FreeInstance double-frees Python objects (a host crash).
+    def _index(self, vrs):
+        """Validated index array of a list of Real value references (cached per list)."""
+        key = tuple(vrs)
+        idx = self._idx_cache.get(key)
+        if idx is None:
+            idx = np.asarray(key, dtype=np.intp)
+            if not (idx.size and idx.min() >= 0 and idx.max() < self._is_real.size
+                    and self._is_real[idx].all()):
+                return None
+            if len(self._idx_cache) < 64:
+                self._idx_cache[key] = idx
+        return idx
+
     def get_real(self, vrs):
         try:
-            idx = np.asarray(vrs, dtype=np.intp)
-            if self._is_real[idx].all():
+            idx = self._index(vrs)
+            if idx is not None:
                 return self._real[idx].tolist()
         except Exception:  # noqa: BLE001
             pass
@@ -306,8 +321,8 @@ class SwingFailureController_FMU(Fmi2Slave):
 
     def set_real(self, vrs, values):
         try:
-            idx = np.asarray(vrs, dtype=np.intp)
-            if self._is_real[idx].all():
+            idx = self._index(vrs)
+            if idx is not None:
                 self._real[idx] = values
                 return
         except Exception:  # noqa: BLE001
@@ -432,10 +447,10 @@ class SwingFailureController_FMU(Fmi2Slave):
             return self._discard(t, f"communication step {h!r} s differs from control_step = "
                                  f"{self._h!r} s (a sampled controller); the step was not taken")
         vec = self._vec
-        q, qd, qb, om, vb = (vec("q"), vec("qd"), vec("base_quat"), vec("base_omega"),
-                             vec("base_vel"))
-        if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qb).all()
-                and np.isfinite(om).all() and np.isfinite(vb).all()):
+        x = self._real[self._in_block].copy()        # q, qd, base_quat, base_omega, base_vel
+        n = N_JOINTS
+        q, qd, qb, om, vb = x[:n], x[n:2 * n], x[2 * n:2 * n + 4], x[2 * n + 4:2 * n + 7], x[2 * n + 7:]
+        if not np.isfinite(x).all():
             bad = [r["name"] for r in self._vars if r["causality"] == "input"
                    and not math.isfinite(self._real[r["vr"]])]
             return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
@@ -445,7 +460,7 @@ class SwingFailureController_FMU(Fmi2Slave):
                 return self._discard(t, "non-finite target; the step was not taken")
             ctrl.set_target(target.copy())
             self._target_applied = target.copy()
-        tau = ctrl.step(t, q.copy(), qd.copy(), qb.copy(), om.copy(), vb.copy())
+        tau = ctrl.step(t, q, qd, qb, om, vb)
         if not np.isfinite(tau).all():
             self._failed = f"non-finite torque computed at t={t!r} s; the instance is unusable"
             return self._discard(t, self._failed)

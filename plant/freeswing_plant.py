@@ -232,6 +232,12 @@ class FreeFloatingManipulator(Fmi2Slave):
                 self._other[vr] = row["start"]
             self._register(row)
         self._slices = {k: slice(a, b) for k, (a, b) in self._slices.items()}
+        self._out_block = slice(self._slices[_OUTPUT_NAMES[0]].start,
+                                self._slices[_OUTPUT_NAMES[-1]].stop)
+        self._in_block = slice(self._slices["tau"].start, self._slices["tau_ext"].stop)
+        assert sum(self._slices[n].stop - self._slices[n].start for n in _OUTPUT_NAMES) \
+            == self._out_block.stop - self._out_block.start
+        self._idx_cache = {}
         self._plant = None
         self._failed = None        # reason string once the instance is unusable
         self._t_start = 0.0
@@ -261,10 +267,23 @@ class FreeFloatingManipulator(Fmi2Slave):
     # ------------------------------------------------------------------ fast accessors
     # Every FMI callback below is exception-safe: with pythonfmu 0.7.0 a Python exception
     # becomes fmi2Fatal, after which fmi2FreeInstance double-frees Python objects (a host crash).
+    def _index(self, vrs):
+        """Validated index array of a list of Real value references (cached per list)."""
+        key = tuple(vrs)
+        idx = self._idx_cache.get(key)
+        if idx is None:
+            idx = np.asarray(key, dtype=np.intp)
+            if not (idx.size and idx.min() >= 0 and idx.max() < self._is_real.size
+                    and self._is_real[idx].all()):
+                return None
+            if len(self._idx_cache) < 64:
+                self._idx_cache[key] = idx
+        return idx
+
     def get_real(self, vrs):
         try:
-            idx = np.asarray(vrs, dtype=np.intp)
-            if self._is_real[idx].all():
+            idx = self._index(vrs)
+            if idx is not None:
                 return self._real[idx].tolist()
         except Exception:  # noqa: BLE001
             pass
@@ -274,8 +293,8 @@ class FreeFloatingManipulator(Fmi2Slave):
 
     def set_real(self, vrs, values):
         try:
-            idx = np.asarray(vrs, dtype=np.intp)
-            if self._is_real[idx].all():
+            idx = self._index(vrs)
+            if idx is not None:
                 self._real[idx] = values
                 return
         except Exception:  # noqa: BLE001
@@ -385,12 +404,9 @@ class FreeFloatingManipulator(Fmi2Slave):
     def _publish(self) -> bool:
         """Copy the plant outputs into the output variables; False if any is not finite."""
         out = self._plant.outputs()
-        ok = True
-        for name in _OUTPUT_NAMES:
-            v = np.asarray(out[name], dtype=float).ravel()
-            self._real[self._slices[name]] = v
-            ok = ok and bool(np.isfinite(v).all())
-        return ok
+        v = np.concatenate([out[name] for name in _OUTPUT_NAMES], axis=None)
+        self._real[self._out_block] = v          # the outputs are one contiguous block of vrs
+        return bool(np.isfinite(v).all())
 
     def do_step(self, current_time, step_size):
         try:
@@ -405,7 +421,7 @@ class FreeFloatingManipulator(Fmi2Slave):
             return self._discard(t, self._failed or "the FMU is not initialised "
                                  "(exitInitializationMode did not succeed)")
         tau, tau_ext = self._vec("tau"), self._vec("tau_ext")
-        if not (np.isfinite(tau).all() and np.isfinite(tau_ext).all()):
+        if not np.isfinite(self._real[self._in_block]).all():
             bad = [r["name"] for r in self._vars if r["base"] in ("tau", "tau_ext")
                    and not math.isfinite(self._real[r["vr"]])]
             return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
