@@ -94,17 +94,44 @@ def _check_fmu_validate(fmu_dir):
     return PASS, f"fmpy validate: no problems in {', '.join(seen)}"
 
 
+#: simulated time of the second-master cross-check, s
+SSP_CHECK_DURATION_S = 2.0
+#: agreement demanded between libcosim and fmpy (same Jacobi scheme, same FMUs), rad
+SSP_CHECK_TOL_RAD = 1e-9
+
+
 def _check_ssp_second_master(fmu_dir):
-    from . import interop
-    fn = getattr(interop, "check_second_master", None) or getattr(interop, "run_check", None)
-    if fn is None:
-        return INCONCLUSIVE, "verification.interop offers no check function"
-    res = fn(fmu_dir)
-    if isinstance(res, tuple):
-        ok, detail = res[0], res[1]
-    else:
-        ok, detail = bool(res), ""
-    return (PASS if ok else FAIL), str(detail)[:2000]
+    """Run the SSP in libcosim and in fmpy with the same (Jacobi) step ordering; compare q."""
+    import json as _json
+    from pathlib import Path
+
+    from .cosim import run_cosim
+    from .fmu_build import SSP_FILE
+    from .interop import libcosim_available, run_ssp_libcosim
+    if fmu_dir is None:
+        return INCONCLUSIVE, "no FMU directory (the campaign did not run on FMUs)"
+    if not libcosim_available():
+        return INCONCLUSIVE, "libcosimpy is not installed (extra 'interop')"
+    d = Path(fmu_dir)
+    ssp = d / SSP_FILE
+    if not ssp.is_file():
+        return INCONCLUSIVE, f"{SSP_FILE} not found in {fmu_dir}"
+    manifest = d / "manifest.json"
+    if not manifest.is_file():
+        return INCONCLUSIVE, f"manifest.json (the SSP's parameter set) not found in {fmu_dir}"
+    sc = scenario_from_dict(_json.loads(manifest.read_text())["scenario"], where=str(manifest))
+    sc = sc.replace(duration=SSP_CHECK_DURATION_S)
+    lt = run_ssp_libcosim(ssp, duration=SSP_CHECK_DURATION_S)
+    ft = run_cosim(sc, d, scheme="jacobi")
+    if lt.meta.get("status", "ok") != "ok" or ft.meta.get("status", "ok") != "ok":
+        return FAIL, f"a master stopped early: libcosim {lt.meta.get('status')}, fmpy {ft.meta.get('status')}"
+    h = sc.comm_step
+    idx = np.rint(np.asarray(lt.t) / h).astype(int)
+    ok = (idx >= 0) & (idx < len(ft.t))
+    diff = float(np.max(np.abs(lt["q"][ok] - ft["q"][idx[ok]]))) if ok.any() else math.inf
+    detail = (f"libcosim vs fmpy (Jacobi), {int(ok.sum())} samples over {SSP_CHECK_DURATION_S:g} s: "
+              f"max |dq| = {diff:.3g} rad (tolerance {SSP_CHECK_TOL_RAD:g})")
+    return (PASS if diff <= SSP_CHECK_TOL_RAD else FAIL), detail
 
 
 #: check name -> function(fmu_dir) -> (verdict, detail)
@@ -237,30 +264,53 @@ def plan_campaign(reqs: RequirementSet, *, seed: int = 0, quick: bool = False, o
 _PLOT_POINTS = 1500
 
 
+def _minmax(x: np.ndarray, step: int) -> np.ndarray:
+    """Min-max decimation along axis 0: per bucket of ``step`` rows, its min then its max
+    (keeps the envelope of fast content instead of aliasing it)."""
+    n = (len(x) // step) * step
+    if step <= 1 or n == 0:
+        return x
+    b = x[:n].reshape(n // step, step, *x.shape[1:])
+    out = np.empty((2 * b.shape[0],) + x.shape[1:])
+    out[0::2] = b.min(axis=1)
+    out[1::2] = b.max(axis=1)
+    return out
+
+
 def _plot_data(tr: Trace) -> dict:
     """A decimated copy of the signals the report plots (degrees at this edge)."""
     n = len(tr.t)
-    step = max(1, int(math.ceil(n / _PLOT_POINTS)))
-    sl = slice(0, n, step)
-    out = {"t": tr.t[sl].tolist()}
+    step = max(1, int(math.ceil(2 * n / _PLOT_POINTS)))
+    t = np.asarray(tr.t, dtype=float)
+    if step > 1:
+        m = (n // step) * step
+        tb = t[:m].reshape(-1, step)
+        tt = np.empty(2 * tb.shape[0])
+        tt[0::2] = tb[:, 0]
+        tt[1::2] = tb[:, step // 2]
+    else:
+        tt = t
+    out = {"t": tt.tolist()}
     pidx = tr.passive_index
     sig = tr.signals
+
+    def dec(x):
+        return _minmax(np.asarray(x, dtype=float), step).tolist()
+
+    mask = None
     if "q" in sig:
-        out["passive_q_deg"] = np.degrees(sig["q"][sl][:, pidx]).tolist()
+        out["passive_q_deg"] = dec(np.degrees(sig["q"][:, pidx]))
         out["passive_joints"] = [int(i) + 1 for i in pidx]
         out["target_deg"] = np.degrees(np.asarray(tr.meta.get("target", []), dtype=float)).tolist()
     if "s" in sig:
-        out["s"] = sig["s"][sl].tolist()
+        out["s"] = dec(sig["s"])
     if "tau" in sig:
         mask = np.ones(sig["tau"].shape[1], dtype=bool)
         mask[pidx] = False
-        out["tau_active"] = sig["tau"][sl][:, mask].tolist()
+        out["tau_active"] = dec(sig["tau"][:, mask])
         out["active_joints"] = [int(i) + 1 for i in np.flatnonzero(mask)]
     if "base_att_err" in sig:
-        out["base_att_err_deg"] = np.degrees(sig["base_att_err"][sl]).tolist()
-    # peaks the decimation could hide
-    if "tau" in sig and sig["tau"].size:
-        out["tau_active_peak"] = float(np.max(np.abs(sig["tau"][:, mask]))) if mask.any() else 0.0
+        out["base_att_err_deg"] = dec(np.degrees(sig["base_att_err"]))
     return out
 
 
@@ -461,6 +511,7 @@ class Campaign:
     sim_seconds: float
     wall_seconds: float
     unit_walls: dict = field(default_factory=dict)
+    timing: dict = field(default_factory=dict)
 
 
 def violation_upper_bound(n: int, failures: int, confidence: float = 0.95) -> float | None:
@@ -576,11 +627,16 @@ def run_campaign(reqs: RequirementSet, runner, *, seed: int = 0, quick: bool = F
     results: dict = {}
     ex = executor or SerialExecutor()
     done = 0
-    for i, res in ex.map_unordered(run_unit, units, runners, crit):
-        results[units[i].key] = res
+    # longest first (shorter makespan on a pool); results are keyed, so the order is irrelevant
+    order = sorted(range(len(units)), key=lambda i: (-units[i].scenario.duration * (1 + len(units[i].variants)),
+                                                     units[i].key))
+    todo = [units[i] for i in order]
+    for i, res in ex.map_unordered(run_unit, todo, runners, crit):
+        results[todo[i].key] = res
         done += 1
         if progress:
-            progress(done, len(units), units[i])
+            progress(done, len(todo), todo[i])
+    t_runs = time.perf_counter() - t0
     runs_by_uid: dict = {}
     plots = {}
     unit_walls = {}
@@ -604,8 +660,10 @@ def run_campaign(reqs: RequirementSet, runner, *, seed: int = 0, quick: bool = F
             continue
         if req.checks:
             checks_by_uid[req.uid] = [_run_check(c, fmu_dir, checks) for c in req.checks]
+    t_checks = time.perf_counter() - t0 - t_runs
     outcomes = aggregate(reqs, runs_by_uid, checks_by_uid, plots)
-    return Campaign(outcomes, seed, quick, len(units), sim, time.perf_counter() - t0, unit_walls)
+    return Campaign(outcomes, seed, quick, len(units), sim, time.perf_counter() - t0, unit_walls,
+                    {"runs_s": t_runs, "checks_s": t_checks})
 
 
 def evaluate_point(req: Requirement, point: dict, runner, *, task=None, controller=None,

@@ -141,6 +141,9 @@ def parse_formula(text: str, variables=()):
     except rtamt.RTAMTException as exc:
         msg = str(exc).replace("RTAMT Exception:", "").strip()
         raise CriterionError("formula", f"does not parse in rtamt: {msg}") from None
+    except KeyError as exc:     # rtamt's parser looks an undeclared variable up and fails
+        allowed = ", ".join(sorted(variables)) or "none"
+        raise CriterionError("formula", f"uses variable {exc.args[0]!r} not listed in acceptance.signals ({allowed})") from None
     except Exception as exc:  # rtamt raises bare errors on some malformed inputs
         raise CriterionError("formula", f"does not parse in rtamt: {type(exc).__name__}: {exc}") from None
     root = spec.ast.specs[-1]
@@ -369,6 +372,10 @@ def rtamt_robustness(spec_text: str, data: dict, sample_s: float):
         Parsed specification; ``spec.ast.offline_results[node]`` holds every sub-formula's signal.
     """
     n = len(next(iter(data.values())))
+    if n < 2:
+        # rtamt 0.4.10's offline evaluate crashes on a one-sample trace (UnboundLocalError in
+        # its sampling-period check); a one-sample trace is no evidence anyway
+        raise ValueError("rtamt needs at least 2 samples")
     spec = _new_spec(spec_text, data.keys(), int(round(sample_s * 1e9)))
     # fresh lists: rtamt pads its inputs in place when a window runs past the end
     dataset = {"time": [float(i * sample_s) for i in range(n)]}
@@ -594,8 +601,8 @@ def evaluate_arrays(crit: Criterion, data: dict, sample_s: float, duration_s: fl
     n = len(next(iter(cols.values())))
     duration = (n - 1) * sample_s if duration_s is None else float(duration_s)
     base = dict(unit=crit.unit, bound=crit.bound, duration_s=duration)
-    if n == 0:
-        return MonitorResult(INCONCLUSIVE, reason="empty trace", **base)
+    if n < 2:
+        return MonitorResult(INCONCLUSIVE, reason=f"{n} sample(s): too short to monitor", **base)
     ks = {x.shape[1] for x in cols.values() if x.shape[1] != 1}
     if len(ks) > 1:
         return MonitorResult(INCONCLUSIVE, reason=f"[*] signals of different sizes {sorted(ks)}", **base)

@@ -38,7 +38,7 @@ from .scenario import TASK_NAMES
 
 __all__ = [
     "write_report", "provenance", "evidence_record", "is_stale", "load_falsification",
-    "toml_dumps", "atomic_directory", "fmt_robustness", "EVIDENCE_SCHEMA",
+    "toml_dumps", "atomic_directory", "fmt_robustness", "tree_order", "EVIDENCE_SCHEMA",
 ]
 
 EVIDENCE_SCHEMA = "freeswing-evidence/1"
@@ -109,7 +109,8 @@ def _g(x, digits=3) -> str:
         return "0"
     a = abs(x)
     if 1e-3 <= a < 1e5:
-        s = f"{x:.{digits}g}"
+        import numpy as np
+        s = np.format_float_positional(x, precision=digits, unique=False, fractional=False, trim="-")
     else:
         s = f"{x:.{digits - 1}e}"
     return s.replace("-", "−")
@@ -125,7 +126,7 @@ def fmt_robustness(rob, unit, bound) -> tuple:
     b = _num(bound)
     if b is None or b == 0 or not math.isfinite(r):
         return val, "—"
-    return val, f"{_g(100.0 * r / abs(b), 3)} %"
+    return val, f"{_g(100.0 * r / abs(b), 4 if abs(r / b) > 0.999 else 3)} %"
 
 
 def _fmt_margin(o) -> str:
@@ -535,8 +536,35 @@ def write_report(out_dir, reqs: RequirementSet, campaign, prov: dict, *, command
     return out_dir
 
 
+def tree_order(reqs: RequirementSet) -> list:
+    """Requirements in traceability order: roots (file order), each followed by its children."""
+    out, seen = [], set()
+
+    def visit(uid, depth):
+        if uid in seen:
+            return
+        seen.add(uid)
+        out.append((reqs[uid], depth))
+        for c in reqs.children(uid):
+            visit(c, depth + 1)
+
+    for r in reqs:
+        if not any(p in reqs for p in r.parents):
+            visit(r.uid, 0)
+    for r in reqs:              # anything left (cycles are rejected at load; belt and braces)
+        visit(r.uid, 0)
+    return out
+
+
 def _render_html(reqs, campaign, per_req, rows, prov, generated_at, command, falsification, wall_info) -> str:
     outcomes = campaign.outcomes
+    order = tree_order(reqs)
+    by_uid_row = {r["uid"]: r for r in rows}
+    rows = [by_uid_row[r.uid] for r, _ in order]
+    depth = {r.uid: d for r, d in order}
+    by_uid_sec = {x[0].uid: x for x in per_req}
+    per_req = [by_uid_sec[r.uid] for r, _ in order]
+    reqs_in_order = [r for r, _ in order]
     counts = {v: 0 for v in VERDICTS}
     for o in outcomes.values():
         counts[o.verdict] += 1
@@ -546,7 +574,7 @@ def _render_html(reqs, campaign, per_req, rows, prov, generated_at, command, fal
     leaves_run = sum(1 for r in leaves if outcomes[r.uid].runs or outcomes[r.uid].checks)
     total_runs = sum(len(o.runs) for o in outcomes.values())
     matrix = []
-    for req, row in zip(reqs, rows):
+    for req, row in zip(reqs_in_order, rows):
         o = outcomes[req.uid]
         w = o.worst
         rob, pct = fmt_robustness(w.robustness if w else None, req.criterion.unit if req.criterion else "1",
@@ -570,7 +598,7 @@ def _render_html(reqs, campaign, per_req, rows, prov, generated_at, command, fal
             "evidence": "; ".join(ev_parts) or "—", "runs": st["runs"], "fails": st["fail"],
             "inconclusive": st["inconclusive"], "robustness": rob, "pct": pct,
             "margin": _fmt_margin(o), "verdict": o.verdict, "own_verdict": o.own_verdict,
-            "marked": bool(o.marked_by), "reason": o.reason, "depth": len(reqs.ancestors(req.uid)),
+            "marked": bool(o.marked_by), "reason": o.reason, "depth": depth[req.uid],
             "falsification": fz,
         })
     sections = []
@@ -582,7 +610,7 @@ def _render_html(reqs, campaign, per_req, rows, prov, generated_at, command, fal
             res = r.result
             runs.append({"kind": r.kind, "index": r.index, "task": TASK_NAMES.get(r.task, r.task),
                          "controller": r.controller, "point": _point_text(r.point), "rob": rr, "pct": rp,
-                         "settle": _g(res.get("settle_time_s")) if res.get("settle_time_s") is not None else "—",
+                         "settle": (_g(res.get("settle_time_s")) + " s") if res.get("settle_time_s") is not None else "—",
                          "margin": (_g(res.get("time_margin_s")) + " s") if res.get("time_margin_s") is not None else "—",
                          "viol": (_g(res.get("first_violation_s")) + " s") if res.get("first_violation_s") is not None else "—",
                          "verdict": r.verdict, "reason": res.get("reason", ""), "worst": r is o.worst})

@@ -121,9 +121,11 @@ def run_verify(reqs, out, runner, *, seed=0, quick=False, workers=1, scheduler=N
     prov = provenance(fmu_dir, seed, quick, runner_name)
     out = Path(out)
     fals = load_falsification(out.parent / "falsify", reqs)
+    t1 = time.perf_counter()
     write_report(out, reqs, camp, prov, command=command, falsification=fals,
                  requirements_dir=requirements_dir,
-                 wall_info={"wall_s": time.perf_counter() - t0, "workers": getattr(ex, "workers", workers)})
+                 wall_info={"wall_s": t1 - t0, "workers": getattr(ex, "workers", workers), **camp.timing})
+    camp.timing["report_s"] = time.perf_counter() - t1
     return camp
 
 
@@ -145,6 +147,9 @@ def _summary(reqs, camp, out, wall) -> None:
         t.add_row(req.uid, f"[{style[o.verdict]}]{o.verdict}[/]", str(len(o.runs)), rob, pct)
     con = Console()
     con.print(t)
+    tm = camp.timing
+    con.print(f"runs {tm.get('runs_s', 0):.0f} s, checks {tm.get('checks_s', 0):.0f} s, "
+              f"report {tm.get('report_s', 0):.0f} s; simulated {camp.sim_seconds:.0f} s of closed loop")
     con.print(f"report: {out / 'index.html'}")
 
 

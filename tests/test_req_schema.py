@@ -1,0 +1,239 @@
+"""Requirement files: the shipped set loads, the schema rejects bad input with one clear line.
+
+The bad-input catalogue runs the real command line (``freeswing verify``): exit code 2, one line
+on stderr naming file, requirement uid and field, no traceback, and an existing report
+directory left untouched.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from verification.requirements import (DEFAULT_REQUIREMENTS_DIR, RequirementsError, fingerprint,
+                                       load_requirements, parse_requirements)
+
+INITIAL_SET = {"CTL-CONV-001", "CTL-CONV-002", "CTL-TRQ-001", "CTL-BASE-001", "CTL-ROB-001",
+               "CTL-SMOOTH-001", "PLT-MOM-001", "FMU-CMP-001"}
+
+
+def test_shipped_requirements_load_with_the_initial_set_and_parents():
+    reqs = load_requirements()
+    assert INITIAL_SET <= set(reqs.uids)
+    for r in reqs:
+        assert r.statement and r.rationale and r.method
+        for p in r.parents:
+            assert p in reqs
+        if r.uid in INITIAL_SET:
+            assert r.criterion is not None and r.plan is not None and r.plan.pairs, r.uid
+            assert r.criterion.horizon_min_s <= r.plan.duration_s
+            assert r.parents, f"{r.uid} traces to no mission requirement"
+    # every mission requirement is verified through children
+    for r in reqs:
+        if r.level == "mission":
+            assert reqs.children(r.uid), r.uid
+
+
+def test_fingerprint_is_content_based():
+    a = {"uid": "X-1", "title": "t", "acceptance": {"params": {"T": 1.0, "a": 2}}}
+    b = {"acceptance": {"params": {"a": 2, "T": 1.0}}, "title": "t", "uid": "X-1"}
+    assert fingerprint(a) == fingerprint(b)
+    c = json.loads(json.dumps(a))
+    c["acceptance"]["params"]["T"] = 1.5
+    assert fingerprint(c) != fingerprint(a)
+
+
+# ----------------------------------------------------------------- the catalogue
+BASE = '''
+[[req]]
+uid = "TOP-001"
+title = "Parent"
+statement = "The whole works."
+rationale = "Roll-up."
+method = ["R"]
+level = "mission"
+status = "approved"
+
+[[req]]
+uid = "CTL-X-001"
+title = "Converges"
+statement = "Passive joints converge."
+rationale = "Because."
+parents = ["TOP-001"]
+method = ["T", "A"]
+level = "subsystem"
+status = "approved"
+  [req.acceptance]
+  formula = "eventually[0:{T}](always[0:{dwell}](abs(e) <= {tol}))"
+  params = { T = 4.0, dwell = 1.0, tol = 0.5 }
+  signals = { e = "passive[*].err_deg" }
+  horizon_min_s = 5.0
+  sample_s = 0.05
+  [req.envelope]
+  link_mass_pct = [-20.0, 20.0]
+  dist_amplitude_Nm = [0.0, 10.0]
+  [req.scenarios]
+  tasks = ["regulate-two-passive"]
+  controllers = ["AFTSMC"]
+  duration_s = 5.0
+  base = { comm_step_s = 0.05, plant_step_s = 0.05 }
+  samples = 1
+'''
+
+
+def _sub(old, new):
+    def f(text):
+        assert old in text, old
+        return text.replace(old, new, 1)
+    return f
+
+
+def _chain(*fs):
+    def f(text):
+        for g in fs:
+            text = g(text)
+        return text
+    return f
+
+
+# name -> (mutation, uid expected in the message, field expected in the message)
+CASES = {
+    "bad-toml": (_sub('title = "Converges"', 'title = "Converges'), "CTL-X-001", "title"),
+    "missing-statement": (_sub('statement = "Passive joints converge."\n', ""), "CTL-X-001", "statement"),
+    "unknown-field": (_sub('level = "subsystem"', 'level = "subsystem"\ncolour = "red"'), "CTL-X-001", "colour"),
+    "unknown-signal": (_sub('"passive[*].err_deg"', '"passive[*].err_dg"'), "CTL-X-001", "acceptance.signals.e"),
+    "vector-signal-without-index": (_sub('"passive[*].err_deg"', '"q"'), "CTL-X-001", "acceptance.signals.e"),
+    "formula-does-not-parse": (_sub("abs(e) <= {tol}))", "abs(e) <= {tol})"), "CTL-X-001", "acceptance.formula"),
+    "unknown-placeholder": (_sub("<= {tol}", "<= {tolerance_deg}"), "CTL-X-001", "acceptance.formula"),
+    "formula-variable-not-a-signal": (_sub("abs(e) <=", "abs(err) <="), "CTL-X-001", "acceptance.formula"),
+    "unsupported-operator": (_sub("eventually[0:{T}]", "once[0:{T}]"), "CTL-X-001", "acceptance.formula"),
+    "mixed-units": (_chain(_sub('signals = { e = "passive[*].err_deg" }',
+                                'signals = { e = "passive[*].err_deg", tau = "tau_active_abs" }'),
+                           _sub("abs(e) <= {tol}", "(abs(e) <= {tol}) and (tau <= 2332)")),
+                    "CTL-X-001", "acceptance.formula"),
+    "horizon-shorter-than-formula": (_sub("horizon_min_s = 5.0", "horizon_min_s = 3.0"), "CTL-X-001",
+                                     "acceptance.horizon_min_s"),
+    "bound-not-multiple-of-sample": (_sub("dwell = 1.0", "dwell = 0.97"), "CTL-X-001", "acceptance.formula"),
+    "missing-acceptance-formula": (_sub('formula = "eventually[0:{T}](always[0:{dwell}](abs(e) <= {tol}))"\n', ""),
+                                   "CTL-X-001", "acceptance.formula"),
+    "envelope-min-greater-than-max": (_sub("link_mass_pct = [-20.0, 20.0]", "link_mass_pct = [20.0, -20.0]"),
+                                      "CTL-X-001", "envelope.link_mass_pct"),
+    "unknown-envelope-dimension": (_sub("dist_amplitude_Nm = [0.0, 10.0]", "dist_amp = [0.0, 10.0]"),
+                                   "CTL-X-001", "envelope.dist_amp"),
+    "duplicate-uid": (_chain(_sub('uid = "TOP-001"', 'uid = "CTL-X-001"'), _sub('parents = ["TOP-001"]', "parents = []")),
+                      "CTL-X-001", "uid"),
+    "unknown-parent": (_sub('parents = ["TOP-001"]', 'parents = ["TOP-002"]'), "CTL-X-001", "parents"),
+    "parent-cycle": (_sub('method = ["R"]', 'method = ["R"]\nparents = ["CTL-X-001"]'), "", "parents"),
+    "bad-method-letter": (_sub('method = ["T", "A"]', 'method = ["T", "X"]'), "CTL-X-001", "method"),
+    "bad-level": (_sub('level = "subsystem"', 'level = "subsytem"'), "CTL-X-001", "level"),
+    "bad-status": (_sub('status = "approved"\n  [req.acceptance]', 'status = "done"\n  [req.acceptance]'),
+                   "CTL-X-001", "status"),
+    "bad-uid": (_sub('uid = "CTL-X-001"', 'uid = "ctl x 1"'), "ctl x 1", "uid"),
+    "unknown-task": (_sub('tasks = ["regulate-two-passive"]', 'tasks = ["regulate"]'), "CTL-X-001", "scenarios.tasks"),
+    "unknown-controller": (_sub('controllers = ["AFTSMC"]', 'controllers = ["PID"]'), "CTL-X-001",
+                           "scenarios.controllers"),
+    "duration-shorter-than-horizon": (_sub("duration_s = 5.0", "duration_s = 2.0"), "CTL-X-001",
+                                      "scenarios.duration_s"),
+    "invalid-scenario-field": (_sub("base = { comm_step_s = 0.05, plant_step_s = 0.05 }",
+                                    "base = { comm_step_s = 0.05, plant_step_s = 0.05, failed_joints = [9] }"),
+                               "CTL-X-001", "scenarios.base"),
+    "unknown-variant": (_sub('"passive[*].err_deg"', '"tsmc:passive[*].err_deg"'), "CTL-X-001",
+                        "acceptance.signals.e"),
+    "unknown-check": (_sub("sample_s = 0.05", 'sample_s = 0.05\n  checks = ["lint"]'), "CTL-X-001",
+                      "acceptance.checks"),
+    "pinned-outside-envelope": (_sub("samples = 1", "samples = 1\n  pinned = [ { link_mass_pct = 50.0 } ]"),
+                                "CTL-X-001", "scenarios.pinned[0].link_mass_pct"),
+    "req-is-a-table-not-an-array": (lambda t: t.replace("[[req]]", "[req]", 1).split("[[req]]")[0], "", "req"),
+}
+
+
+def test_catalogue_is_big_enough():
+    assert len(CASES) >= 15
+
+
+def test_base_text_is_valid():
+    reqs = parse_requirements(BASE, "base.toml")
+    assert reqs.children("TOP-001") == ["CTL-X-001"]
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_input_exit_2_one_line_naming_file_uid_field(case, tmp_path, capsys):
+    from verification.cli import main
+    mutate, uid, fld = CASES[case]
+    d = tmp_path / "reqs"
+    d.mkdir()
+    (d / "group.toml").write_text(mutate(BASE))
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "index.html").write_text("previous report")
+    (out / "evidence").mkdir()
+    (out / "evidence" / "OLD-1.json").write_text("{}")
+    before = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+
+    rc = main(["verify", "--requirements", str(d), "--out", str(out), "--workers", "1"])
+
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert rc == 2, err
+    assert len(lines) == 1, err
+    line = lines[0]
+    assert "Traceback" not in err
+    assert "group.toml" in line
+    assert uid in line
+    assert f"field '{fld}'" in line, line
+    # nothing written, nothing half-overwritten
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == before
+    assert (out / "index.html").read_text() == "previous report"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".report")]
+
+
+def test_all_problems_are_collected_first_one_reported():
+    text = _sub('level = "subsystem"', 'level = "subsytem"')(_sub('method = ["T", "A"]', 'method = ["X"]')(BASE))
+    with pytest.raises(RequirementsError) as ei:
+        parse_requirements(text, "two.toml")
+    assert len(ei.value.problems) == 2
+    assert "\n" not in str(ei.value) and "(and 1 more problem)" in str(ei.value)
+
+
+def test_missing_directory_and_empty_directory(tmp_path, capsys):
+    from verification.cli import main
+    rc = main(["verify", "--requirements", str(tmp_path / "nope"), "--out", str(tmp_path / "o")])
+    assert rc == 2 and "is not a directory" in capsys.readouterr().err
+    rc = main(["verify", "--requirements", str(tmp_path), "--out", str(tmp_path / "o")])
+    assert rc == 2 and "no *.toml" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_out_is_a_file_is_bad_input(tmp_path, capsys):
+    from verification.cli import main
+    f = tmp_path / "report.txt"
+    f.write_text("x")
+    rc = main(["verify", "--requirements", str(DEFAULT_REQUIREMENTS_DIR), "--out", str(f)])
+    assert rc == 2 and "--out" in capsys.readouterr().err
+    assert f.read_text() == "x"
+
+
+def test_duplicate_uid_across_files(tmp_path):
+    (tmp_path / "a.toml").write_text(BASE)
+    (tmp_path / "b.toml").write_text(BASE.split("[[req]]")[0] + "[[req]]" + BASE.split("[[req]]")[2])
+    with pytest.raises(RequirementsError, match=r"b\.toml: requirement CTL-X-001: field 'uid': duplicate uid \(also in .*a\.toml\)"):
+        load_requirements(tmp_path)
+
+
+def test_example_in_docstring_is_valid(tmp_path):
+    """The requirements.py module docstring example parses (docs do not rot)."""
+    import verification.requirements as R
+    doc = R.__doc__
+    block = doc[doc.index("    [[req]]"):doc.index("A requirement without")]
+    text = "\n".join(ln[4:] if ln.startswith("    ") else ln for ln in block.splitlines())
+    text = text.replace('"..."', '"x"').replace('parents   = ["MIS-001"]', "parents = []")
+    text = text.replace('checks = ["fmu-validate"]       # optional non-trace checks (KNOWN_CHECKS)', "")
+    text = text.replace("pinned = [ { link_mass_pct = 20.0, dist_amplitude_Nm = 18.0 } ]", "pinned = [ { link_mass_pct = 20.0 } ]")
+    text = text.replace('formula = "eventually[0:{T}](always[0:{dwell}](abs(e_deg) <= {tol}))"',
+                        'formula = "(eventually[0:{T}](always[0:{dwell}](abs(e_deg) <= {tol}))) and not (eventually[0:{T}](always[0:{dwell}](abs(e_t) <= {tol})))"')
+    text = text.replace('signals = { e_deg = "passive[*].err_deg" }',
+                        'signals = { e_deg = "passive[*].err_deg", e_t = "tsmc:passive[*].err_deg" }')
+    reqs = parse_requirements(text, "doc.toml")
+    r = reqs["CTL-CONV-001"]
+    assert r.plan.task_params == {2: {"eta": 0.05}}
+    assert "params.eta" in r.envelope and r.plan.variants["tsmc"]["controller"] == "TSMC"
