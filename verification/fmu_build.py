@@ -309,8 +309,10 @@ def _assemble(spec: FmuSpec, workdir: Path, meta: dict, dest: Path, digest: str)
                 if item.filename == "modelDescription.xml" or item.filename.startswith("documentation/"):
                     continue
                 zout.writestr(item, zin.read(item.filename))
+            mjcf = workdir / "stage" / spec.package / "models" / "ssrms7.xml"
             zout.writestr("documentation/index.html",
-                          fmu_docs.index_html(spec.kind, meta["variables"], meta["info"], __version__))
+                          fmu_docs.index_html(spec.kind, meta["variables"], meta["info"], __version__,
+                                              mjcf=mjcf if mjcf.is_file() else None))
             zout.writestr("documentation/externalDependencies.txt",
                           fmu_docs.external_dependencies(spec.kind))
             zout.writestr("documentation/licenses/LICENSE.txt", fmu_docs.LICENSE_TEXT)

@@ -104,8 +104,10 @@ _COSIM = """
 <ol><li>Instantiate both FMUs (<code>FreeFloatingManipulator</code>, <code>SwingFailureController</code>)
 with logging on (pythonfmu forwards no message at all with loggingOn = false).</li>
 <li>Set the parameters in initialisation mode; the Python objects are created at
-<code>exitInitializationMode</code>, where invalid parameters are reported (logged, status Error;
-pythonfmu 0.7.0 returns it as fmi2Fatal).</li>
+<code>exitInitializationMode</code>, where invalid parameters are reported: a log message with
+status Error, after which every <code>doStep</code> returns fmi2Discard with the same reason
+(pythonfmu 0.7.0 cannot return fmi2Error from Python; an exception would be fmi2Fatal, which
+makes <code>fmi2FreeInstance</code> crash the process, so these FMUs never raise).</li>
 <li>Connect plant <code>q, qd, base_quat, base_omega, base_vel</code> to the controller inputs of
 the same names and controller <code>tau</code> to plant <code>tau</code>.</li>
 <li>Step at a fixed communication step h (1 ms by default): controller first, then the plant
@@ -139,7 +141,38 @@ def _var_table(variables: list) -> str:
     return f"<table><tr>{head}</tr>\n" + "\n".join(rows) + "</table>"
 
 
-def index_html(kind: str, variables: list, info: dict, version: str) -> str:
+def mjcf_table(path) -> str:
+    """HTML table of the bodies of an MJCF: joint, offset, rotation, mass, COM, inertia."""
+    import xml.etree.ElementTree as ET
+
+    rows = []
+
+    def walk(body, parent):
+        j = body.find("joint")
+        fj = body.find("freejoint")
+        inert = body.find("inertial")
+        rows.append((body.get("name", "?"), parent,
+                     "free" if fj is not None else (j.get("name", "") if j is not None else ""),
+                     body.get("pos", "0 0 0"), body.get("quat", "1 0 0 0"),
+                     inert.get("mass", "") if inert is not None else "",
+                     inert.get("pos", "") if inert is not None else "",
+                     inert.get("diaginertia", "") if inert is not None else ""))
+        for child in body.findall("body"):
+            walk(child, body.get("name", "?"))
+
+    root = ET.parse(str(path)).getroot()
+    for b in root.find("worldbody").findall("body"):
+        walk(b, "world")
+    head = "".join(f"<th>{h}</th>" for h in ("body", "parent", "joint", "pos in parent (m)",
+                                             "quat in parent (w x y z)", "mass (kg)",
+                                             "COM in body (m)", "principal inertia (kg.m2)"))
+    body = "\n".join("<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in r) + "</tr>" for r in rows)
+    return (f"<h2>Default model parameters</h2><p>From the bundled <code>ssrms7.xml</code>: each "
+            f"joint turns about the local z axis of its body; the end effector is the site "
+            f"<code>eef</code> of the last link.</p><table><tr>{head}</tr>\n{body}</table>")
+
+
+def index_html(kind: str, variables: list, info: dict, version: str, mjcf=None) -> str:
     """The FMU's ``documentation/index.html``.
 
     Parameters
@@ -149,6 +182,8 @@ def index_html(kind: str, variables: list, info: dict, version: str) -> str:
         The entry module's ``variables()`` and ``model_info()``.
     version : str
         Package version.
+    mjcf : path, optional
+        The bundled default MJCF (its body table is printed).
     """
     if kind == "plant":
         body = _PLANT_BODY.replace("{n}", str(info["n_joints"])).replace("{b}", str(info["n_bodies"]))
@@ -157,7 +192,8 @@ def index_html(kind: str, variables: list, info: dict, version: str) -> str:
     name = html.escape(info["modelName"])
     return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{name}</title>"
             f"<style>{_CSS}</style></head><body><h1>{name} {html.escape(version)}</h1>"
-            f"<p><em>{html.escape(info['description'])}</em></p>{body}{_COSIM}"
+            f"<p><em>{html.escape(info['description'])}</em></p>{body}"
+            f"{mjcf_table(mjcf) if mjcf else ''}{_COSIM}"
             f"<h2>Variables</h2>{_var_table(variables)}"
             f"<h2>Licence</h2><p>MIT (see <code>licenses/LICENSE.txt</code>). Part of freeswing "
             f"{html.escape(version)}.</p></body></html>\n")
