@@ -253,32 +253,36 @@ class _plant_closing:
 
 
 def test_hundred_instantiate_terminate_cycles(built):
-    """100 cycles of instantiate / initialise / step / terminate / free: no crash, the same
-    result every cycle (no state leaks between runs), sys.path does not grow."""
-    first = None
+    """100 cycles of instantiate / initialise / coupled steps / terminate / free of plant and
+    controller: no crash, the same result in every cycle of the same configuration (no state
+    leaks between runs: the controller latches its references again), sys.path does not grow."""
+    results = {}
     path_len = None
+    qd = [f"qd[{i}]" for i in range(1, 8)]
     for cycle in range(100):
-        p = FmuInstance(built.plant, f"cycle{cycle}")
+        cfg = cycle % 2
+        p = FmuInstance(built.plant, f"p{cycle}")
+        c = FmuInstance(built.controller, f"c{cycle}")
         try:
-            p.initialize({"free_swinging[4]": True} if cycle % 2 else {})
+            p.initialize({"q0[2]": 0.6} if cfg else {})
+            c.initialize({"eta[1]": 0.5} if cfg else {})
             for k in range(3):
-                _set_reals(p, {"tau[1]": 10.0 * (k + 1), "tau[4]": 50.0})
+                _set_reals(c, dict(zip(Q + qd, np.concatenate([_get_reals(p, Q), _get_reals(p, qd)]))))
+                _step(c, k * 1e-3)
+                _set_reals(p, dict(zip(TAU, _get_reals(c, TAU))))
                 _step(p, k * 1e-3)
-            q = _get_reals(p, Q)
+            got = np.concatenate([_get_reals(p, Q), _get_reals(c, TAU)])
         finally:
+            c.close()
             p.close()
-        if cycle == 1:
-            first = (first, q)
-        elif cycle == 0:
-            first = q
-        elif cycle % 2 == 0:
-            assert np.array_equal(q, first[0]), cycle
+        if cfg in results:
+            assert np.array_equal(got, results[cfg]), cycle
         else:
-            assert np.array_equal(q, first[1]), cycle
+            results[cfg] = got
         if cycle == 5:
             path_len = len(sys.path)
     assert len(sys.path) == path_len
-    assert not np.array_equal(first[0], first[1])   # the failed joint 4 ignored its torque
+    assert not np.array_equal(results[0], results[1])
 
 
 def test_wrong_type_access_is_logged_not_fatal(built):
