@@ -218,8 +218,15 @@ def test_two_plant_instances_and_a_controller_are_independent(built):
             rows.append(_get_reals(p, Q))
         return np.array(rows)
 
-    alone_a = run(_plant_closing(built, {}, "a0"), 50, 80.0)
-    alone_b = run(_plant_closing(built, {"link_mass_scale[4]": 2.0, "free_swinging[2]": True}, "b0"), 50, -40.0)
+    def alone(params, name, torque):
+        p = _plant(built, params, name)
+        try:
+            return run(p, 50, torque)
+        finally:
+            p.close()
+
+    alone_a = alone({}, "a0", 80.0)
+    alone_b = alone({"link_mass_scale[4]": 2.0, "free_swinging[2]": True}, "b0", -40.0)
     a = _plant(built, {}, "a")
     b = _plant(built, {"link_mass_scale[4]": 2.0, "free_swinging[2]": True}, "b")
     c = _controller(built)
@@ -240,16 +247,6 @@ def test_two_plant_instances_and_a_controller_are_independent(built):
     finally:
         for x in (a, b, c):
             x.close()
-
-
-class _plant_closing:
-    """A plant instance closed when its run() use ends (helper for the alone runs)."""
-
-    def __init__(self, built, params, name):
-        self.p = _plant(built, params, name)
-
-    def __getattr__(self, item):
-        return getattr(self.p, item)
 
 
 def test_hundred_instantiate_terminate_cycles(built):

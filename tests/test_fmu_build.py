@@ -4,13 +4,11 @@ The FMUs are built once per session (content-hash cache, tests/fmu_fixtures.py).
 """
 
 import dataclasses
-import math
 import subprocess
 import sys
 import textwrap
 import xml.etree.ElementTree as ET
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
