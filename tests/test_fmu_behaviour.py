@@ -296,3 +296,21 @@ def test_wrong_type_access_is_logged_not_fatal(built):
         _step(p, 0.0)                       # still usable
     finally:
         p.close()
+
+
+def test_tunable_target_changes_between_steps(built):
+    """target[i] is tunable: a new value set between steps is the passive joint's new target
+    (the error output moves by exactly the change)."""
+    c = _controller(built)
+    try:
+        for k in range(3):
+            _step(c, k * 1e-3)
+        e_before = _get_reals(c, ["e[1]", "e[2]"])
+        t4 = float(_get_reals(c, ["target[4]"])[0])
+        _set_reals(c, {"target[4]": t4 + 0.1})
+        _step(c, 3e-3)
+        e_after = _get_reals(c, ["e[1]", "e[2]"])
+        assert e_after[0] - e_before[0] == pytest.approx(-0.1, abs=1e-12)
+        assert e_after[1] == pytest.approx(e_before[1], abs=1e-12)
+    finally:
+        c.close()
