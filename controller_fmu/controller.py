@@ -96,7 +96,8 @@ class ControllerConfig:
         Floor of ``|e|`` in ``|e|^(P/Q-1)`` (rad, > 0), default 1e-4.
     gamma : float or sequence
         Fuzzy adaptation rate (> 0), default 20 (prototype finding, model-and-control.md §8:
-        task-2 AFTSMC needs fast adaptation).
+        task-2 AFTSMC needs fast adaptation; on our task-1 test scenario gamma = 5 leaves 0.23 deg
+        at eta = 0.1, gamma = 50 tracks better at +30 % torque peak).
     s_range : float or sequence
         Universe of s (rad/s, > 0), default 0.1 (~3 b: s lives mostly in the boundary layer; a
         20 deg error at rest starts at s0 = alpha 0.349^0.6 = 0.053).
@@ -110,8 +111,9 @@ class ControllerConfig:
         Projection bound ``|theta_l| <= theta_max``; None = 2 d_range.
     theta_init : {"zero", "prior"}
         Initial fuzzy parameters: "zero" (pure adaptation, default: the prototype's converging
-        choice; the rule-table prior injects a PD-like term d_range(s + s_dot) that acts before
-        anything is learnt) or "prior" (``d_range c_h``).
+        choice; the rule-table prior injects a PD-like term ~d_range (s + s_dot) from the first
+        step, which on our task-1 test scenario raised the AFTSMC eta=0.1 torque peak from 263
+        to 682 N.m for a similar final error) or "prior" (``d_range c_h``).
     sd_filter_steps : float
         Low-pass time constant of the s_dot estimate in control steps (>= 0; 0 = no filter),
         default 5.
@@ -119,11 +121,14 @@ class ControllerConfig:
         Symmetric clip of commanded torques, N.m (> 0), default 1e4 (so studies see raw peaks).
     K_n : float
         Null-space damping of redundant active-joint motion, 1/s (>= 0). Default 1.0, from our
-        own closed-loop sweep on the nominal arm (+20 % masses/inertias, 30 N.m 0.2 Hz on joints
-        1-3): with 0.2 the redundant joints drift so far that TSMC eta=0.1 and AFTSMC diverge,
-        with 1.0 every run of the seed's task-1 pattern behaves (TSMC 1.5 0.02 deg, AFTSMC 0.1
-        0.04 deg); 0.5 and 2.0 are close. The prototype (model-and-control.md §8) saw AFTSMC fail
-        at 0.5 on its arm: the study sweeps K_n in {0, 0.2, 0.5, 1}.
+        own closed-loop sweeps on the nominal arm: (i) the zero dynamics of the passive-joint task
+        are damped only in the null space of A, the range part being driven by the Coriolis term
+        b(q, nu); with K_n = 0.2 an undisturbed start with 0.5 rad/s on the active joints tumbles
+        the arm, with K_n = 1 it settles (tested up to 1 rad/s); (ii) with links +20 % and
+        20-30 N.m at 0.2 Hz on joints 1-3, K_n = 0.2 lets the redundant joints drift until TSMC
+        eta=0.1 and AFTSMC diverge, K_n = 1 gives the seed's task-1 pattern (TSMC 1.5 and AFTSMC
+        0.1/0.3 converge, TSMC 0.1 fails). The prototype (model-and-control.md §8) saw AFTSMC
+        fail at 0.5 on its arm: studies should sweep K_n.
     K_np : float
         Null-space stiffness toward the active-joint angles latched at the first step, 1/s^2
         (>= 0); the null-space target is ``z = -K_n theta_dot_A - K_np (theta_A - theta_A0)``.

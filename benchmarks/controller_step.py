@@ -1,0 +1,153 @@
+"""µs per controller step (TSMC, AFTSMC, baseline; tasks 1 and 2) and the 20 s closed loop.
+
+Run: ``cd /work/main && python benchmarks/controller_step.py [n_steps]``.
+
+Prints
+* the cost of one ``SwingFailureController.step`` (best of 3 repetitions of n_steps calls, along a
+  recorded closed-loop trajectory so the inputs change every call) and of ``outputs()``;
+* the wall time of a 20 s in-process closed loop at 1 ms (plant.outputs, controller.step,
+  controller.outputs, plant.do_step: what ``verification.loop.run_inprocess`` does, without the
+  trace bookkeeping) against the plant-only loop (plant.outputs + do_step with a fixed torque),
+  as the ratio closed/plant-only and the real-time factor 20 s / wall.
+
+The closed loop uses ``plant.FreeFloatingPlant`` (a benchmark script may import both packages);
+if the plant package is not importable it falls back to a bare MuJoCo RK4 loop on the same MJCF.
+"""
+
+import math
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from controller_fmu import ControllerConfig, SwingFailureController  # noqa: E402
+from controller_fmu.nominal import DEFAULT_MODEL  # noqa: E402
+
+Q0 = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
+FS = {1: (False, False, False, True, False, True, False), 2: (False, False, False, False, True, False, False)}
+H = 1e-3
+
+
+def make_ctrl(mode, task):
+    fs = FS[task]
+    target = Q0 + math.radians(20.0) * np.array(fs)
+    return SwingFailureController(ControllerConfig(mode=mode, task=task, free_swinging=fs,
+                                                   target=tuple(target), control_step=H))
+
+
+def record_states(task, n):
+    """n measurement tuples along a closed loop (TSMC, nominal truth, small disturbance)."""
+    ctrl = make_ctrl("TSMC", task)
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))
+    d = mujoco.MjData(m)
+    d.qpos[3] = 1.0
+    d.qpos[7:] = Q0
+    act = ~np.array(FS[task])
+    states = []
+    for k in range(n):
+        meas = (d.qpos[7:].copy(), d.qvel[6:].copy(), d.qpos[3:7].copy(), d.qvel[3:6].copy(), d.qvel[:3].copy())
+        states.append(meas)
+        tau = ctrl.step(k * H, *meas)
+        d.qfrc_applied[6:] = np.where(act, tau + 5.0 * math.sin(2 * math.pi * 0.2 * k * H), 0.0)
+        mujoco.mj_step(m, d)
+    return states
+
+
+def time_steps(mode, task, states, reps=3):
+    """Best wall time and best CPU time (process_time: robust when other jobs share the cores)."""
+    best = best_cpu = math.inf
+    for _ in range(reps):
+        ctrl = make_ctrl(mode, task)
+        t0, c0 = time.perf_counter(), time.process_time()
+        for k, meas in enumerate(states):
+            ctrl.step(k * H, *meas)
+        best = min(best, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    t0 = time.perf_counter()
+    for _ in states:
+        ctrl.outputs()
+    outs = (time.perf_counter() - t0) / len(states) * 1e6
+    return best / len(states) * 1e6, best_cpu / len(states) * 1e6, outs
+
+
+def closed_loop_plant(mode, task, duration=20.0):
+    from plant import FreeFloatingPlant, PlantConfig
+    fs = FS[task]
+    cfg = PlantConfig(free_swinging=fs, link_mass_scale=(1.0,) + (1.2,) * 7, link_inertia_scale=(1.0,) + (1.2,) * 7,
+                      dist_amplitude=(20.0, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0), dist_frequency=(0.2,) * 7,
+                      q0=tuple(Q0), step_size=H)
+    n = int(round(duration / H))
+    plant = FreeFloatingPlant(cfg)
+    tau0 = np.zeros(7)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        plant.outputs()
+        plant.do_step(tau0, H)
+    plant_only = time.perf_counter() - t0
+    plant = FreeFloatingPlant(cfg)
+    ctrl = make_ctrl(mode, task)
+    t0 = time.perf_counter()
+    for k in range(n):
+        y = plant.outputs()
+        tau = ctrl.step(k * H, y["q"], y["qd"], y["base_quat"], y["base_omega"], y["base_vel"])
+        ctrl.outputs()
+        plant.do_step(tau, H)
+    closed = time.perf_counter() - t0
+    err = float(np.degrees(np.abs(ctrl.outputs()["e"]).max()))
+    return plant_only, closed, err
+
+
+def closed_loop_mujoco(mode, task, duration=20.0):
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))
+    m.body_mass[2:] *= 1.2
+    m.body_inertia[2:] *= 1.2
+    act = ~np.array(FS[task])
+    n = int(round(duration / H))
+
+    def loop(ctrl):
+        d = mujoco.MjData(m)
+        d.qpos[3] = 1.0
+        d.qpos[7:] = Q0
+        tau = np.zeros(7)
+        t0 = time.perf_counter()
+        for k in range(n):
+            if ctrl is not None:
+                tau = ctrl.step(k * H, d.qpos[7:], d.qvel[6:], d.qpos[3:7], d.qvel[3:6], d.qvel[:3])
+                ctrl.outputs()
+            d.qfrc_applied[6:] = np.where(act, tau, 0.0)
+            mujoco.mj_step(m, d)
+        return time.perf_counter() - t0, ctrl
+    plant_only, _ = loop(None)
+    closed, ctrl = loop(make_ctrl(mode, task))
+    return plant_only, closed, float(np.degrees(np.abs(ctrl.outputs()["e"]).max()))
+
+
+def main(n=5000):
+    load = Path("/proc/loadavg").read_text().split()[0] if Path("/proc/loadavg").exists() else "?"
+    print(f"load average (1 min) at start: {load}  (wall times inflate when other jobs share the cores)")
+    print(f"controller step, best of 3 x {n} calls along a recorded trajectory (1 ms control step)")
+    for task in (1, 2):
+        states = record_states(task, n)
+        for mode in ("TSMC", "AFTSMC", "baseline"):
+            us, cpu, outs = time_steps(mode, task, states)
+            print(f"  task {task} {mode:8s}: step {us:6.1f} us wall, {cpu:6.1f} us CPU   outputs() {outs:5.2f} us   "
+                  f"(1 ms budget used: {us / 10:4.1f} %)")
+    try:
+        import plant  # noqa: F401
+        runner, label = closed_loop_plant, "plant.FreeFloatingPlant"
+    except ImportError:
+        runner, label = closed_loop_mujoco, "bare MuJoCo RK4 loop (plant not importable)"
+    print(f"\n20 s closed loop at 1 ms, in process, truth = {label}")
+    for task, mode in ((1, "TSMC"), (1, "AFTSMC"), (2, "AFTSMC")):
+        plant_only, closed, err = runner(mode, task)
+        print(f"  task {task} {mode:7s}: plant-only {plant_only:5.2f} s ({20 / plant_only:5.1f}x real time)   "
+              f"closed loop {closed:5.2f} s ({20 / closed:5.1f}x real time)   ratio closed/plant-only "
+              f"{closed / plant_only:4.2f}   final max|e| {err:.3f} deg")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 5000)
