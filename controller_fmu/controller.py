@@ -427,6 +427,8 @@ class SwingFailureController:
         self._target_p = None if self._target_fixed is None else self._target_fixed.tolist()
         self._s = [0.0] * m
         self._sd = [0.0] * m
+        self._s_state = [0.0] * m      # filter memory (s and s_dot of the last advancing step)
+        self._sd_state = [0.0] * m
         self._d_hat = [0.0] * m
         self._e = [0.0] * m
         self._ed = [0.0] * m
@@ -467,8 +469,9 @@ class SwingFailureController:
         except (ValueError, TypeError):
             for name, v, k in (("q", q, n), ("qd", qd, n), ("base_quat", base_quat, 4),
                                ("base_omega", base_omega, 3), ("base_vel", base_vel, 3)):
-                if np.size(v) != k or np.ndim(v) > 1:
-                    raise ControllerError(f"measurement {name} has {np.size(v)} values; allowed: {k}") from None
+                if np.size(v) != k or np.ndim(v) != 1:
+                    raise ControllerError(
+                        f"measurement {name} has shape {np.shape(v)}; allowed: a flat array of {k} values") from None
             raise ControllerError("measurements must be numeric arrays") from None
         # one dot product propagates any NaN/Inf; the precise check runs only if it is not finite
         if not (math.isfinite(t) and math.isfinite(float(buf.dot(buf)))):
@@ -487,7 +490,7 @@ class SwingFailureController:
             buf[:4] *= 1.0 / nrm
         self._qb[:] = buf[:4]
 
-    def step(self, t, q, qd, base_quat, base_omega, base_vel):
+    def step(self, t, q, qd, base_quat, base_omega, base_vel, advance=True):
         """One control step.
 
         Parameters
@@ -502,6 +505,11 @@ class SwingFailureController:
             Base angular velocity, base body frame, rad/s.
         base_vel : array_like, shape (3,)
             Base linear velocity, inertial frame, m/s.
+        advance : bool, optional
+            True (default): this call is one control step: the s_dot filter and the fuzzy
+            adaptation advance by ``control_step``. False: compute torque and outputs at this
+            measurement without advancing that internal state (e.g. an FMU's initial outputs);
+            the first call latches the references either way.
 
         Returns
         -------
@@ -520,7 +528,10 @@ class SwingFailureController:
         ~10x less than a chain of numpy calls on 2-4 element arrays. It is the same law as the
         vectorised reference functions of :mod:`controller_fmu.sliding` (a test checks that).
         """
-        t = float(t)
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise ControllerError(f"measurement t must be a number (got {t!r})") from None
         self._read(t, q, qd, base_quat, base_omega, base_vel)
         cfg = self.config
         buf = self._meas
@@ -582,7 +593,7 @@ class SwingFailureController:
         alpha, alpha_r = self._alpha_l, self._alpha_r_l
         first = self._steps == 0
         sd_a, inv_dt = self._sd_a, 1.0 / self._dt
-        s_prev, sd_prev = self._s, self._sd
+        s_prev, sd_prev = self._s_state, self._sd_state
         e_l, ed_l, s_l, sd_l, cmd = [0.0] * m, [0.0] * m, [0.0] * m, [0.0] * m, [0.0] * m
         baseline = self.mode == "baseline"
         for j in range(m):
@@ -608,6 +619,8 @@ class SwingFailureController:
                 cmd[j] -= dh[j]
             self._d_hat = dh
         self._e, self._ed, self._s, self._sd, self._ydd_cmd = e_l, ed_l, s_l, sd_l, cmd
+        if advance:
+            self._s_state, self._sd_state = s_l, sd_l
         # 5. damped pseudo-inverse with null-space damping:
         #    theta_dd = z + A^T (A A^T + lambda^2 I)^-1 (y_dd_cmd - b - A z),  z = -K_n theta_dot_A
         #    (algebraically A+ (y_dd_cmd - b) + (I - A+ A) z)
@@ -663,9 +676,10 @@ class SwingFailureController:
             tau[ja] = v
         self._saturated = nsat
         # adaptation (forward Euler over the coming control step)
-        if self.fuzzy is not None:
-            self.fuzzy.adapt(s_l)
-        self._steps += 1
+        if advance:
+            if self.fuzzy is not None:
+                self.fuzzy.adapt(s_l)
+            self._steps += 1
         return tau.copy()
 
     # --------------------------------------------------------------- outputs

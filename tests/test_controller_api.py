@@ -191,3 +191,47 @@ def test_controller_never_imports_plant():
     from pathlib import Path
     root = Path(__file__).resolve().parents[1]
     assert subprocess.run([sys.executable, "-c", code], cwd=root).returncode == 0
+
+
+def test_step_without_advance_does_not_change_internal_state():
+    a = make(mode="AFTSMC")
+    b = make(mode="AFTSMC")
+    rng = np.random.default_rng(5)
+    states = [(Q0 + rng.normal(0, 0.01, 7), rng.normal(0, 0.01, 7)) for _ in range(20)]
+    zero = np.zeros(3)
+    for i, (q, qd) in enumerate(states):
+        ta = a.step(i * 1e-3, q, qd, [1, 0, 0, 0], zero, zero)
+        if i == 7:   # extra non-advancing evaluations on b only
+            for _ in range(3):
+                b.step(i * 1e-3, q + 0.01, qd, [1, 0, 0, 0], zero, zero, advance=False)
+        tb = b.step(i * 1e-3, q, qd, [1, 0, 0, 0], zero, zero)
+        assert np.array_equal(ta, tb)
+    assert np.array_equal(a.fuzzy.theta, b.fuzzy.theta)
+    # a non-advancing call does report its own outputs
+    out_before = b.outputs()["e"].copy()
+    b.step(0.05, Q0 + 0.02, np.zeros(7), [1, 0, 0, 0], zero, zero, advance=False)
+    assert not np.allclose(b.outputs()["e"], out_before)
+
+
+def test_bad_time_and_shape_messages():
+    c = make()
+    with pytest.raises(ControllerError, match="measurement t"):
+        c.step("soon", Q0, np.zeros(7), [1, 0, 0, 0], np.zeros(3), np.zeros(3))
+    with pytest.raises(ControllerError, match="measurement t"):
+        c.step(float("nan"), Q0, np.zeros(7), [1, 0, 0, 0], np.zeros(3), np.zeros(3))
+    with pytest.raises(ControllerError, match="measurement base_quat"):
+        c.step(0.0, Q0, np.zeros(7), [0, 0, 0, 0], np.zeros(3), np.zeros(3))
+    with pytest.raises(ControllerError, match="measurement qd"):
+        c.step(0.0, Q0, np.zeros((7, 1)), [1, 0, 0, 0], np.zeros(3), np.zeros(3))
+
+
+def test_quaternion_scale_does_not_matter():
+    a = make(task=2, free_swinging=FS2)
+    b = make(task=2, free_swinging=FS2)
+    quat = np.array([0.9, 0.1, -0.3, 0.2])
+    zero = np.zeros(3)
+    for i in range(3):
+        qd = np.full(7, 0.01 * i)
+        ta = a.step(i * 1e-3, Q0, qd, quat / np.linalg.norm(quat), [0.01, 0, 0], zero)
+        tb = b.step(i * 1e-3, Q0, qd, 3.0 * quat, [0.01, 0, 0], zero)
+        assert np.allclose(ta, tb, rtol=1e-12, atol=1e-9)
