@@ -65,22 +65,25 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
     plant, ctrl = pair if pair is not None else build_pair(scenario)
     h = scenario.comm_step
     n_steps = scenario.n_steps
-    rows = {name: [] for name in PLANT_SIGNALS + CONTROLLER_SIGNALS}
-    times = []
+    names = PLANT_SIGNALS + CONTROLLER_SIGNALS
+    buf = None
     status = "ok"
+    k_end = n_steps + 1
     for k in range(n_steps + 1):
         t = k * h
         y = plant.outputs()
         if not all(np.all(np.isfinite(v)) for v in y.values()):
             status = f"non-finite plant state at t={t:.6g} s"
+            k_end = k
             break
         tau = ctrl.step(t, y["q"], y["qd"], y["base_quat"], y["base_omega"], y["base_vel"])
         u = ctrl.outputs()
-        times.append(t)
+        if buf is None:  # sizes are known after the first sample
+            buf = {name: np.empty((n_steps + 1, np.size((y | u)[name]))) for name in names}
         for name in PLANT_SIGNALS:
-            rows[name].append(y[name])
+            buf[name][k] = y[name]
         for name in CONTROLLER_SIGNALS:
-            rows[name].append(np.atleast_1d(u[name]))
+            buf[name][k] = u[name]
         if k < n_steps:
             plant.do_step(tau, h)
     meta = {
@@ -90,4 +93,6 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
         "status": status,
         "runner": "inprocess",
     }
-    return Trace.from_rows(times, rows, meta)
+    times = np.arange(k_end) * h
+    signals = {name: arr[:k_end] for name, arr in (buf or {}).items()}
+    return Trace(times, signals, meta)
