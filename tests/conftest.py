@@ -8,6 +8,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+pytest_plugins = ["req_plugin"]  # copies @pytest.mark.req uids into the JUnit XML
+
 from hypothesis import HealthCheck, Verbosity, settings  # noqa: E402
 
 settings.register_profile(
