@@ -148,3 +148,38 @@ method = ["R"]
 level = "mission"
 status = "approved"
 '''
+
+
+class DyingRunner:
+    """The fake runner, except that the first attempt at a scenario whose name contains ``victim``
+    kills its worker process (``os._exit``), as a crashed or pre-empted cluster node would.
+
+    The first attempt is detected through a marker file created with ``O_EXCL`` (atomic across
+    processes): later attempts find it and run normally. Every call appends ``start``/``done``
+    lines (scenario name, pid) to ``log`` so a test can see the death and the retry.
+    """
+
+    def __init__(self, marker_dir, victim: str):
+        self.marker_dir = str(marker_dir)
+        self.victim = victim
+
+    def _log(self, what, name):
+        import os
+        with open(os.path.join(self.marker_dir, "calls.log"), "a") as fh:
+            fh.write(f"{what} {name} {os.getpid()}\n")
+
+    def __call__(self, scenario):
+        import os
+        self._log("start", scenario.name)
+        if self.victim in scenario.name:
+            try:
+                fd = os.open(os.path.join(self.marker_dir, "died"), os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                pass
+            else:
+                os.write(fd, str(os.getpid()).encode())
+                os.close(fd)
+                os._exit(17)
+        tr = fake_trace(scenario)
+        self._log("done", scenario.name)
+        return tr

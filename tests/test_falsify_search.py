@@ -43,6 +43,8 @@ def reqs(req_dir):
 def _strip(ev: dict) -> dict:
     ev = dict(ev)
     ev.pop("generated_at")
+    ev["provenance"] = {k: v for k, v in ev["provenance"].items()
+                        if k not in ("git_commit", "git_dirty")}   # others commit while the suite runs
     return ev
 
 
