@@ -234,4 +234,6 @@ def test_quaternion_scale_does_not_matter():
         qd = np.full(7, 0.01 * i)
         ta = a.step(i * 1e-3, Q0, qd, quat / np.linalg.norm(quat), [0.01, 0, 0], zero)
         tb = b.step(i * 1e-3, Q0, qd, 3.0 * quat, [0.01, 0, 0], zero)
-        assert np.allclose(ta, tb, rtol=1e-12, atol=1e-9)
+        # not bit-identical: a 1e-16 attitude error moves sig(e)^(3/5) by ~1e-10 (the terminal
+        # manifold's infinite slope at e = 0), ~1e-6 N.m through the 800 kg.m^2 base
+        assert np.allclose(ta, tb, rtol=1e-7, atol=1e-4)
