@@ -53,6 +53,10 @@ def test_known_good_passes_known_bad_fails_parent_marked_norun_listed(tmp_path, 
     assert o["TST-NORUN-001"].verdict == NOT_RUN and not o["TST-NORUN-001"].runs
     rows = {r["uid"]: r for r in csv.DictReader((out / "matrix.csv").open())}
     assert rows["TST-NORUN-001"]["verdict"] == NOT_RUN
+    # the matrix's time margin is the worst (smallest) over the runs, not the worst-robustness run's
+    margins = [r.result["time_margin_s"] for r in o["TST-CONV-001"].runs]
+    assert float(rows["TST-CONV-001"]["time_margin_s"]) == min(margins) > 0
+    assert float(rows["TST-TRQ-001"]["first_violation_s"]) == 0.0
     html = (out / "index.html").read_text()
     assert 'id="TST-NORUN-001"' in html and "NOT-RUN: no scenarios" in html
 

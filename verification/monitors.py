@@ -521,6 +521,9 @@ class MonitorResult:
         T - settle_time_s (negative: settled late; None: never settled or not that formula).
     first_violation_s : float or None
         For ``always`` formulas: the earliest time the body is violated.
+    timing : str
+        ``"deadline"`` (root ``eventually[a:T]``: settling time and time margin apply),
+        ``"invariant"`` (root ``always``: first violation applies) or ``""``.
     twin_robustness : float or None
         The numpy twin's value.
     reason : str
@@ -539,6 +542,7 @@ class MonitorResult:
     bound: float | None = None
     duration_s: float = 0.0
     reason: str = ""
+    timing: str = ""
 
     def to_dict(self) -> dict:
         def f(x):
@@ -552,7 +556,7 @@ class MonitorResult:
             "settle_time_s": f(self.settle_time_s), "time_margin_s": f(self.time_margin_s),
             "first_violation_s": f(self.first_violation_s), "twin_robustness": f(self.twin_robustness),
             "unit": self.unit, "bound": f(self.bound), "duration_s": f(self.duration_s),
-            "reason": self.reason,
+            "reason": self.reason, "timing": self.timing,
         }
 
 
@@ -627,6 +631,7 @@ def evaluate_arrays(crit: Criterion, data: dict, sample_s: float, duration_s: fl
     worst = int(np.argmin(per))
     r, tr = min(per), min(twin)
     out = MonitorResult(PASS, r, per, worst, twin_robustness=tr, **base)
+    out.timing = {"TimedEventually": "deadline", "Always": "invariant", "TimedAlways": "invariant"}.get(root_kind, "")
     if root_kind == "TimedEventually" and all(s is not None for s in settle):
         out.settle_time_s = max(settle)
         out.time_margin_s = min(margin)

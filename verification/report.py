@@ -129,16 +129,31 @@ def fmt_robustness(rob, unit, bound) -> tuple:
     return val, f"{_g(100.0 * r / abs(b), 4 if abs(r / b) > 0.999 else 3)} %"
 
 
+def worst_timing(o) -> dict:
+    """Worst timing over the runs of an outcome: the smallest time margin of deadline criteria
+    (and how many runs never settled), the earliest first violation of invariants."""
+    res = [r.result for r in o.runs if r.result.get("robustness") is not None]
+    dl = [x for x in res if x.get("timing") == "deadline"]
+    out = {"time_margin_s": None, "never_settled": 0, "first_violation_s": None}
+    if dl:
+        margins = [_num(x["time_margin_s"]) for x in dl if x.get("time_margin_s") is not None]
+        out["never_settled"] = sum(1 for x in dl if x.get("settle_time_s") is None)
+        out["time_margin_s"] = min(margins) if margins else None
+    fv = [_num(x["first_violation_s"]) for x in res if x.get("first_violation_s") is not None]
+    out["first_violation_s"] = min(fv) if fv else None
+    return out
+
+
 def _fmt_margin(o) -> str:
-    w = o.worst
-    if w is None:
-        return "—"
-    tm = w.result.get("time_margin_s")
-    if tm is not None:
-        v = _num(tm)
+    w = worst_timing(o)
+    if w["never_settled"]:
+        n = w["never_settled"]
+        return f"never settled ({n} run{'s' if n > 1 else ''})"
+    if w["time_margin_s"] is not None:
+        v = w["time_margin_s"]
         return ("+" if v >= 0 else "") + _g(v) + " s"
-    if w.result.get("first_violation_s") is not None:
-        return f"violated at {_g(w.result['first_violation_s'])} s"
+    if w["first_violation_s"] is not None:
+        return f"violated at {_g(w['first_violation_s'])} s"
     return "—"
 
 
@@ -379,6 +394,7 @@ def _matrix_rows(reqs, outcomes) -> list:
         o = outcomes[req.uid]
         st = _stats(o)
         w = o.worst
+        wt = worst_timing(o)
         rob = w.robustness if w else None
         b = req.criterion.bound if req.criterion else None
         pct = (100.0 * rob / abs(b)) if (rob is not None and b and math.isfinite(rob)) else None
@@ -390,8 +406,8 @@ def _matrix_rows(reqs, outcomes) -> list:
             "unit": req.criterion.unit if req.criterion else "",
             "pct_of_bound": "" if pct is None else f"{pct:.6g}",
             "settle_time_s": "" if not w or w.result.get("settle_time_s") is None else repr(_num(w.result["settle_time_s"])),
-            "time_margin_s": "" if not w or w.result.get("time_margin_s") is None else repr(_num(w.result["time_margin_s"])),
-            "first_violation_s": "" if not w or w.result.get("first_violation_s") is None else repr(_num(w.result["first_violation_s"])),
+            "time_margin_s": "" if wt["time_margin_s"] is None else repr(wt["time_margin_s"]),
+            "first_violation_s": "" if wt["first_violation_s"] is None else repr(wt["first_violation_s"]),
             "violation_upper_95": "" if st["violation_upper_95"] is None else f"{st['violation_upper_95']:.4g}",
             "evidence": f"evidence/{req.uid}.json", "fingerprint": req.fingerprint,
         })
