@@ -5,7 +5,9 @@ Each test carries its requirement uid (``@pytest.mark.req``; tests/req_plugin.py
 JUnit XML). Under the ``ci`` profile the runs are reduced to fit the suite's budget: few examples,
 and for the criteria that are invariants ("always ..."), a shorter horizon than the requirement's
 (the transient where the peaks occur is inside it); ``FREESWING_FULL=1`` runs the profile's number
-of examples at each requirement's full horizon. ``freeswing verify`` remains the full campaign.
+of examples at each requirement's full horizon, ``HYPOTHESIS_PROFILE=discovery`` the profile's number
+at the reduced horizons, ``FREESWING_EXAMPLES=N`` N examples. ``freeswing verify`` remains the full
+campaign.
 
 Pinned examples (``@example``) carry the uid in a comment: they are the worst cases found so far
 (by ``freeswing verify`` or the ``discovery`` profile) and run on every invocation.
@@ -28,9 +30,12 @@ REQS = load_requirements()
 
 
 def budget(n_reduced: int) -> int:
-    """Examples per test: the profile's in full mode, at most ``n_reduced`` otherwise."""
+    """Examples per test: ``FREESWING_EXAMPLES`` if set; the profile's under ``FREESWING_FULL=1``
+    or the ``discovery`` profile; at most ``n_reduced`` otherwise."""
+    if os.environ.get("FREESWING_EXAMPLES"):
+        return int(os.environ["FREESWING_EXAMPLES"])
     n = settings.default.max_examples
-    return n if FULL else min(n, n_reduced)
+    return n if (FULL or os.environ.get("HYPOTHESIS_PROFILE") == "discovery") else min(n, n_reduced)
 
 
 def envelope(uid: str):
