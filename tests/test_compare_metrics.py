@@ -132,7 +132,7 @@ def _fake_runs(peaks, conv, overshoot=None, K_n=1.0):
             m["overshoot_deg"] = overshoot[spec.key]
         r = {"key": spec.key, "label": spec.label, "task": spec.task, "controller": spec.controller,
              "eta": spec.eta, "K_n": K_n, "headline": True, "sigma_min_range": [0.2, 0.5],
-             "sigma_min_before_divergence": None, "dist_scale": 1.0,
+             "sigma_min_before_divergence": None, "dist_scale": 1.0, "residual_after_cancel": 0.5,
              "delta": {"max_abs": [0.3] * (2 if spec.task == 1 else 4), "max_abs_dist": [0.2] * 4,
                        "max_abs_early": [0.25] * 4,
                        "max_abs_model": [0.1] * 4, "rms": [0.1] * 4, "fraction_above_eta": [0.5] * 4},

@@ -88,7 +88,7 @@ SLIDE_EPS = math.radians(0.1)
 #: the null-space damping sweep of model-and-control.md §8, 1/s
 K_N_SWEEP = (0.0, 0.2, 0.5)
 #: supplementary sensitivity (not the study): these task-1 runs again with the disturbance scaled
-DIST_SCALES = (0.25, 0.5)
+DIST_SCALES = (0.0, 0.25, 0.5)
 DIST_SCALE_RUNS = ("t1-tsmc-1.5", "t1-tsmc-0.1", "t1-aftsmc-0.1", "t1-aftsmc-0.3")
 #: a run has diverged from the first sample with a torque clip or a passive error above this, deg
 DIVERGED_ERR_DEG = 45.0
@@ -172,6 +172,7 @@ RUN_FIELDS = {
     "max_abs_s_steady": (float, type(None)), "sigma_min_range": list,
     "sigma_min_before_divergence": (float, type(None)), "saturated_steps": int,
     "max_active_rate_rad_s": float, "max_active_excursion_deg": float,
+    "max_base_att_before_divergence_deg": float, "residual_after_cancel": (float, type(None)),
     "reaching": list, "delta": dict, "seed": dict, "criteria": dict, "wall_time_s": float,
     "scenario": dict,
 }
@@ -306,6 +307,7 @@ def run_metrics(trace: Trace, *, b: float, duration: float, tol_deg: float = CON
     qa = trace["q"][:, act][pre]
     rate = float(np.max(np.abs(trace["qd"][:, act][pre]))) if "qd" in trace.signals else 0.0
     excursion = float(np.max(np.abs(qa - qa[0])) * _DEG)
+    att_pre = float(np.max(att[pre])) if att.size else 0.0
 
     steady = t >= deadline
     s = trace["s"]
@@ -334,6 +336,7 @@ def run_metrics(trace: Trace, *, b: float, duration: float, tol_deg: float = CON
         "saturated_steps": int(np.count_nonzero(sat > 0)),
         "max_active_rate_rad_s": rate,
         "max_active_excursion_deg": excursion,
+        "max_base_att_before_divergence_deg": att_pre,
         "reaching": reaching_and_sliding(trace, b=b, task=task),
         "criteria": {"tol_deg": tol_deg, "deadline_s": deadline, "base_bound_deg": base_bound_deg,
                      "steady_window_s": [deadline, duration], "slide_eps_deg": SLIDE_EPS * _DEG},
@@ -598,12 +601,19 @@ def _execute(job) -> dict:
     res["sigma_min_range"] = [float(sig[fin].min()), float(sig[fin].max())] if fin.any() else [None, None]
     sh = sig[fin & healthy]
     res["sigma_min_before_divergence"] = float(sh.min()) if (t_div is not None and sh.size) else None
+    # how much of the command is cancelling the joint disturbance: rms(tau + tau_dist) / rms(tau_dist)
+    act = np.array([i for i in range(sc.n) if i not in set(sc.passive_index.tolist())], dtype=int)
+    td = _disturbance(sc, trace.t[healthy])[:, act]
+    rd = float(np.sqrt(np.mean(td ** 2)))
+    res["residual_after_cancel"] = (float(np.sqrt(np.mean((trace["tau"][healthy][:, act] + td) ** 2))) / rd
+                                    if rd > 0 else None)
     stride = max(1, int(round(FIG_DT / sc.comm_step)))
-    dl = lumped_delta(trace, sc, stride=stride, models=(plant.model, _nominal_model(sc)))
-    keep = dl["t"] < t_div if t_div is not None else np.ones(len(dl["t"]), bool)
-    keep[0] = True
-    res["delta"] = _delta_summary({k: v[keep] for k, v in dl.items()}, spec.eta)
-    res["delta"]["window_s"] = [0.0, float(dl["t"][keep][-1])]
+    # delta only before divergence: afterwards the states are meaningless (and MuJoCo warns)
+    n_eval = len(trace.t) if t_div is None else max(1, int(np.searchsorted(trace.t, t_div)))
+    head = Trace(trace.t[:n_eval], {k: v[:n_eval] for k, v in trace.signals.items()}, trace.meta)
+    dl = lumped_delta(head, sc, stride=stride, models=(plant.model, _nominal_model(sc)))
+    res["delta"] = _delta_summary(dl, spec.eta)
+    res["delta"]["window_s"] = [0.0, float(dl["t"][-1])]
     res["seed"] = {"fig": spec.seed_fig, "peak_Nm": spec.seed_peak, "reduction_pct": spec.seed_reduction_pct,
                    "reference": spec.reference, "outcome": spec.seed_outcome}
     res["wall_time_s"] = float(wall)
@@ -665,20 +675,28 @@ def evaluate_claims(runs, K_n: float) -> list:
         conv_numbers("t1-tsmc-0.1"))
     add("C3", "task 1 AFTSMC η=0.1 converges", True, g("t1-aftsmc-0.1", "converged"), conv_numbers("t1-aftsmc-0.1"))
     add("C4", "task 1 AFTSMC η=0.3 converges", True, g("t1-aftsmc-0.3", "converged"), conv_numbers("t1-aftsmc-0.3"))
+    def both(*keys):
+        v = [g(k, "converged") for k in keys]
+        return None if None in v else all(v)
+
     for cid, key in (("C5", "t1-aftsmc-0.1"), ("C6", "t1-aftsmc-0.3")):
         r = red(key, "t1-tsmc-1.5")
-        add(cid, f"task 1 AFTSMC η={_SPECS[key].eta:g} peak ≥ {REDUCTION_REQUIRED_PCT:g} % below TSMC η=1.5", True,
-            None if r is None else r >= REDUCTION_REQUIRED_PCT,
+        cv = both(key, "t1-tsmc-1.5")
+        add(cid, f"task 1 AFTSMC η={_SPECS[key].eta:g} converges with a peak ≥ {REDUCTION_REQUIRED_PCT:g} % below "
+            "TSMC η=1.5 (both converged)", True,
+            None if r is None or cv is None else (cv and r >= REDUCTION_REQUIRED_PCT),
             f"peaks {num(g(key, 'peak_abs_torque_Nm'), '{:.1f}')} vs {num(g('t1-tsmc-1.5', 'peak_abs_torque_Nm'), '{:.1f}')} N·m: "
-            f"reduction {num(r, '{:.1f}')} %")
+            f"reduction {num(r, '{:.1f}')} %" + ("" if cv else "; not both converged"))
     o1, o3 = g("t1-aftsmc-0.1", "overshoot_deg"), g("t1-aftsmc-0.3", "overshoot_deg")
-    add("C7", "task 1 AFTSMC η=0.3 overshoots less than η=0.1", True,
-        None if o1 is None or o3 is None else o3 < o1,
-        f"overshoot {num(o3, '{:.3f}')}° (η=0.3) vs {num(o1, '{:.3f}')}° (η=0.1)")
+    cv = both("t1-aftsmc-0.1", "t1-aftsmc-0.3")
+    add("C7", "task 1 AFTSMC η=0.3 overshoots less than η=0.1 (both converged)", True,
+        None if o1 is None or o3 is None or cv is None else (cv and o3 < o1),
+        f"overshoot {num(o3, '{:.3f}')}° (η=0.3) vs {num(o1, '{:.3f}')}° (η=0.1)"
+        + ("" if cv else "; not both converged: the overshoot includes the divergence"))
     s1, s3 = g("t1-aftsmc-0.1", "max_abs_s_steady"), g("t1-aftsmc-0.3", "max_abs_s_steady")
-    add("C8", "task 1 AFTSMC η=0.3 has a smaller steady s error than η=0.1", False,
-        None if s1 is None or s3 is None else s3 < s1,
-        f"steady max|s| {num(s3)} (η=0.3) vs {num(s1)} (η=0.1)")
+    add("C8", "task 1 AFTSMC η=0.3 has a smaller steady s error than η=0.1 (both converged)", False,
+        None if s1 is None or s3 is None or cv is None else (cv and s3 < s1),
+        f"steady max|s| {num(s3)} (η=0.3) vs {num(s1)} (η=0.1)" + ("" if cv else "; not both converged"))
     p1, p3 = g("t1-aftsmc-0.1", "peak_abs_torque_Nm"), g("t1-aftsmc-0.3", "peak_abs_torque_Nm")
     add("C9", "task 1 peak ordering AFTSMC η=0.1 < AFTSMC η=0.3 < TSMC η=1.5", False,
         None if None in (p1, p3, g("t1-tsmc-1.5", "peak_abs_torque_Nm"))
@@ -691,10 +709,14 @@ def evaluate_claims(runs, K_n: float) -> list:
         g("t2-aftsmc-0.05", "completes"),
         conv_numbers("t2-aftsmc-0.05") + f", max base att {num(g('t2-aftsmc-0.05', 'max_base_att_err_deg'))}°")
     r = red("t2-aftsmc-0.05", "t2-tsmc-1.0")
-    add("C12", f"task 2 AFTSMC η=0.05 peak ≥ {REDUCTION_REQUIRED_PCT:g} % below TSMC η=1.0", True,
-        None if r is None else r >= REDUCTION_REQUIRED_PCT,
+    cp = [g(k, "completes") for k in ("t2-aftsmc-0.05", "t2-tsmc-1.0")]
+    cv2 = None if None in cp else all(cp)
+    add("C12", f"task 2 AFTSMC η=0.05 completes with a peak ≥ {REDUCTION_REQUIRED_PCT:g} % below TSMC η=1.0 "
+        "(both complete)", True,
+        None if r is None or cv2 is None else (cv2 and r >= REDUCTION_REQUIRED_PCT),
         f"peaks {num(g('t2-aftsmc-0.05', 'peak_abs_torque_Nm'), '{:.2f}')} vs "
-        f"{num(g('t2-tsmc-1.0', 'peak_abs_torque_Nm'), '{:.2f}')} N·m: reduction {num(r, '{:.1f}')} %")
+        f"{num(g('t2-tsmc-1.0', 'peak_abs_torque_Nm'), '{:.2f}')} N·m: reduction {num(r, '{:.1f}')} %"
+        + ("" if cv2 else "; not both completed"))
     sa, st = g("t2-aftsmc-0.05", "max_abs_s_steady"), g("t2-tsmc-1.0", "max_abs_s_steady")
     add("C13", "task 2 AFTSMC η=0.05 steady s error smaller than TSMC η=1.0 (\"almost disappears\")", False,
         None if sa is None or st is None else sa < st, f"steady max|s| {num(sa)} vs {num(st)}")
@@ -818,14 +840,14 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
     if hc.get("C2", {}).get("holds") and hc.get("C1", {}).get("holds") is False:
         w("Note: C2 holds only trivially here: TSMC η=1.5 does not converge either (C1), so the η = 0.1 failure "
           "does not discriminate between the two gains on our model.\n")
-    if hc.get("C7", {}).get("holds") and not (hc.get("C3", {}).get("holds") and hc.get("C4", {}).get("holds")):
-        w("Note: C7 compares overshoots of runs that did not both converge; read it with C3/C4.\n")
     failed = [c for c in head_claims if c["required"] and c["holds"] is False]
     if failed:
         w("**Required claims that do not hold on our model at the headline K_n** (reported, not tuned away): "
           + "; ".join(f"{c['id']} ({c['claim']}: {c['numbers']})" for c in failed) + ".\n")
     else:
         w("Every required claim holds at the headline K_n.\n")
+
+    w(_findings(runs, H))
 
     # ---- K_n sweep
     if not quick:
@@ -975,6 +997,54 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
     return "\n".join(L) + "\n"
 
 
+def _rng(vals, fmt="{:.2f}"):
+    vals = [v for v in vals if v is not None]
+    if not vals:
+        return "–"
+    lo, hi = min(vals), max(vals)
+    return fmt.format(lo) if lo == hi else f"{fmt.format(lo)}–{fmt.format(hi)}"
+
+
+def _findings(runs, H) -> str:
+    """The 'what our model does' paragraph, every number from the runs."""
+    L = ["### What our model does (headline runs)\n"]
+    t1 = [r for r in H if r["task"] == 1]
+    t2 = [r for r in H if r["task"] == 2]
+    if t1:
+        div = [r for r in t1 if r["diverged_at_s"] is not None]
+        L.append(
+            f"- **Task 1**: {len(div)} of {len(t1)} runs (incl. the baseline) diverge, at "
+            f"{_rng([r['diverged_at_s'] for r in div])} s. Before that the sliding-mode runs reach the boundary layer "
+            f"in {_rng([c['t_r'] for r in t1 if r['eta'] is not None for c in r['reaching']], '{:.3f}')} s and slide "
+            "as the formula predicts (§6), but the redundant active joints wind up: largest active-joint excursion "
+            f"{_rng([r['max_active_excursion_deg'] for r in t1], '{:.0f}')}°, rates up to "
+            f"{_rng([r['max_active_rate_rad_s'] for r in t1])} rad/s (the SSRMS joint-rate limit is 0.07 rad/s), "
+            f"while the base, which task 1 does not control, turns by up to "
+            f"{_rng([r['max_base_att_before_divergence_deg'] for r in t1], '{:.0f}')}°. The coupling is not singular "
+            f"before the divergence (min σ_min {_rng([r['sigma_min_before_divergence'] for r in div], '{:.3f}')}). "
+            "The controller does not cancel the joint disturbance at its source: rms(τ + τ_dist)/rms(τ_dist) = "
+            f"{_rng([r['residual_after_cancel'] for r in t1])} before divergence (0 = the command cancels the "
+            "disturbance exactly, 1 = not at all; above 1 the command is larger than the disturbance), so the "
+            "disturbance drives the internal motion (arm against base) that neither TSMC nor AFTSMC regulates.")
+    sup0 = [r for r in runs if r.get("dist_scale", 1.0) == 0.0]
+    if sup0:
+        L.append(
+            f"- With the disturbance removed (uncertainty only, §7) the same task-1 runs "
+            f"{'all converge' if all(r['converged'] for r in sup0) else 'do not all converge'} "
+            f"(converged: {', '.join(r['label'] for r in sup0 if r['converged']) or 'none'}), with active-joint "
+            f"excursions of {_rng([r['max_active_excursion_deg'] for r in sup0], '{:.0f}')}°: the windup is driven by "
+            "the disturbance.")
+    if t2:
+        L.append(
+            f"- **Task 2**: the base-attitude channels anchor the internal motion: the controllers cancel the joint "
+            f"disturbance at its source (rms(τ + τ_dist)/rms(τ_dist) = {_rng([r['residual_after_cancel'] for r in t2])}), "
+            f"their torque peaks ({_rng([r['peak_abs_torque_Nm'] for r in t2], '{:.1f}')} N·m) are set by that "
+            f"cancellation rather than by η, active-joint excursions stay at "
+            f"{_rng([r['max_active_excursion_deg'] for r in t2], '{:.0f}')}° and the base within "
+            f"{_rng([r['max_base_att_err_deg'] for r in t2], '{:.3f}')}°.")
+    return "\n".join(L) + "\n"
+
+
 def _headline_claims(runs, headline) -> list:
     """Claims evaluated on the headline runs (K_n may differ between the tasks)."""
     hr = [dict(r, K_n=-1.0) for r in runs if r["headline"]]
@@ -1087,7 +1157,7 @@ def _json_default(o):
 
 
 def run_study(out, *, quick: bool = False, workers: int | None = None, duration: float | None = None,
-              keys=None, progress=None) -> dict:
+              keys=None, progress=None, figures: bool = True) -> dict:
     """Run the study and write compare.json, compare.md and the figures into ``out``.
 
     Parameters
@@ -1104,6 +1174,8 @@ def run_study(out, *, quick: bool = False, workers: int | None = None, duration:
         Only these runs (for tests).
     progress : callable, optional
         Called with one line per finished run.
+    figures : bool
+        Draw the PNG figures (tests of the numbers alone may skip them).
 
     Returns
     -------
@@ -1141,7 +1213,7 @@ def run_study(out, *, quick: bool = False, workers: int | None = None, duration:
             design[t] = design_analysis(study_scenario(t))
     jpath = out / "compare.json"
     jpath.write_text(json.dumps(runs, indent=1, default=_json_default, allow_nan=False))
-    figs = _make_figures(results, out, headline)
+    figs = _make_figures(results, out, headline) if figures else []
     md = markdown_report(runs, design=design, quick=quick, headline=headline, figures=figs)
     mpath = out / "compare.md"
     mpath.write_text(md)
@@ -1149,7 +1221,9 @@ def run_study(out, *, quick: bool = False, workers: int | None = None, duration:
 
 
 def _line(r: dict) -> str:
-    return (f"  {r['label']:<24} K_n={r['K_n']:<4g} {'converged' if r['converged'] else 'NOT converged':<14}"
+    ds = r.get("dist_scale", 1.0)
+    lab = r["label"] + ("" if ds == 1.0 else f" dist×{ds:g}")
+    return (f"  {lab:<32} K_n={r['K_n']:<4g} {'converged' if r['converged'] else 'NOT converged':<14}"
             f" final {r['final_abs_err_deg']:8.3f} deg  peak {r['peak_torque_Nm']:9.2f} N.m  "
             f"({r['wall_time_s']:.1f} s wall)")
 
