@@ -77,15 +77,14 @@ def attitude_kinematics(q_b0, q_b, omega_b):
     h : ndarray, shape (3,)
         ``G_dot omega_b``, 1/s^2 (the velocity term of ``y_ddot = G omega_dot_b + h``).
     """
-    out = np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3)
-    _attitude_into(quat_normalize(q_b0), quat_normalize(q_b), np.asarray(omega_b, dtype=float), *out)
-    return out
+    y, yd, G, h = _attitude_lists(quat_normalize(q_b0).tolist(), quat_normalize(q_b).tolist(),
+                                  np.asarray(omega_b, dtype=float).tolist())
+    return np.array(y), np.array(yd), np.array(G), np.array(h)
 
 
-def _attitude_into(q0, qb, w, y, yd, G, h):
-    """Allocation-light kernel of :func:`attitude_kinematics` (unit quaternions; python floats).
-
-    Writes y (3,), y_dot (3,), G (3, 3), h (3,) in place."""
+def _attitude_lists(q0, qb, w):
+    """Kernel of :func:`attitude_kinematics` on Python floats (unit quaternions q0, qb and omega
+    as sequences). Returns ``(y, y_dot, G, h)`` as lists (G a list of 3 row lists)."""
     aw, ax, ay, az = q0[0], -q0[1], -q0[2], -q0[3]
     bw, bx, by, bz = qb[0], qb[1], qb[2], qb[3]
     ew = aw * bw - ax * bx - ay * by - az * bz
@@ -95,29 +94,12 @@ def _attitude_into(q0, qb, w, y, yd, G, h):
     if ew < 0.0:
         ew, ex, ey, ez = -ew, -ex, -ey, -ez
     wx, wy, wz = w[0], w[1], w[2]
-    # G = eta I + [eps x]
-    G[0, 0] = ew
-    G[0, 1] = -ez
-    G[0, 2] = ey
-    G[1, 0] = ez
-    G[1, 1] = ew
-    G[1, 2] = -ex
-    G[2, 0] = -ey
-    G[2, 1] = ex
-    G[2, 2] = ew
     gx = ew * wx - ez * wy + ey * wz
     gy = ez * wx + ew * wy - ex * wz
     gz = -ey * wx + ex * wy + ew * wz
-    # eta_dot = -1/2 eps.w ; eps_dot = 1/2 G w
     edw = -0.5 * (ex * wx + ey * wy + ez * wz)
     edx, edy, edz = 0.5 * gx, 0.5 * gy, 0.5 * gz
-    y[0] = 2.0 * ex
-    y[1] = 2.0 * ey
-    y[2] = 2.0 * ez
-    yd[0] = gx
-    yd[1] = gy
-    yd[2] = gz
-    # h = G_dot w = eta_dot w + eps_dot x w
-    h[0] = edw * wx + (edy * wz - edz * wy)
-    h[1] = edw * wy + (edz * wx - edx * wz)
-    h[2] = edw * wz + (edx * wy - edy * wx)
+    return ([2.0 * ex, 2.0 * ey, 2.0 * ez], [gx, gy, gz],
+            [[ew, -ez, ey], [ez, ew, -ex], [-ey, ex, ew]],
+            [edw * wx + (edy * wz - edz * wy), edw * wy + (edz * wx - edx * wz),
+             edw * wz + (edx * wy - edy * wx)])

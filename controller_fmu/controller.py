@@ -29,7 +29,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import lapack
 
-from .attitude import _attitude_into
+from .attitude import _attitude_lists
 from .coupling import Coupling
 from .errors import ControllerError
 from .fuzzy import FuzzyEstimator
@@ -401,8 +401,6 @@ class SwingFailureController:
         self._tau = np.zeros(n)
         self._G = np.empty((3, 3))
         self._h = np.empty(3)
-        self._att_y = np.empty(3)
-        self._att_yd = np.empty(3)
         self._unit = np.array([1.0, 0.0, 0.0, 0.0])
         self._qb = np.empty(4)
         self._diag = np.arange(m) * (m + 1)
@@ -544,6 +542,7 @@ class SwingFailureController:
             self._started = True
             self._t0 = t
             self._q_b0 = self._qb.copy()
+            self._q_b0_l = self._q_b0.tolist()
             self._y0_p = [vals[i_q + i] for i in pl]
             self._q_a0 = buf[self._q_a_idx]
             if self._target_p is None:
@@ -563,14 +562,16 @@ class SwingFailureController:
         y = [vals[i_q + i] for i in pl]
         ydot = [vals[i_qd + i] for i in pl]
         if self.task == 2:
-            G, h = self._G, self._h
             iw = self._i_w
-            _attitude_into(self._q_b0, self._qb, buf[iw:iw + 3], self._att_y, self._att_yd, G, h)
+            ya, yda, Gl, hl = _attitude_lists(self._q_b0_l, vals[0:4], vals[iw:iw + 3])
+            G = self._G
+            G[:] = Gl
             np.dot(G, Jc[3:6], out=A[n_p:])
             np.dot(G, gc[3:6], out=bvec[n_p:])
-            bvec[n_p:] += h
-            y += self._att_y.tolist()
-            ydot += self._att_yd.tolist()
+            self._h[:] = hl
+            bvec[n_p:] += self._h
+            y += ya
+            ydot += yda
         # references
         if self.task == 1:
             yr = self._target_p + [0.0] * (m - n_p)

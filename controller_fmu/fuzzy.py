@@ -110,6 +110,7 @@ class FuzzyEstimator:
         self._x = np.empty(2 * m)                       # [s / s_range, s_dot / sd_range]
         self._x_col = self._x[:, None]
         self._inv = np.concatenate([self.inv_s, self.inv_sd])
+        self._inv_l = self._inv.tolist()
         self._mu = np.empty((2 * m, N_SETS))             # rows: mu(s_j) then mu(s_dot_j)
         self._mu1 = self._mu[:m, :, None]
         self._mu2 = self._mu[m:, None, :]
@@ -146,13 +147,11 @@ class FuzzyEstimator:
         -------
         ndarray, shape (m,)
             The internal estimate array (overwritten by the next call: copy it to keep it)."""
-        m = self.m
+        # normalise and clip on Python floats (m <= 6: cheaper than four numpy calls)
         x = self._x
-        x[:m] = s
-        x[m:] = sd
-        x *= self._inv
-        np.minimum(x, 1.0, out=x)
-        np.maximum(x, -1.0, out=x)
+        inv = self._inv_l
+        vals = [*s, *sd]
+        x[:] = [(1.0 if v > 1.0 else (-1.0 if v < -1.0 else v)) for v in (a * b for a, b in zip(vals, inv))]
         mu = self._mu
         np.subtract(self._x_col, CENTRES, out=mu)
         np.multiply(mu, mu, out=mu)
