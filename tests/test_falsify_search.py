@@ -173,7 +173,10 @@ def test_evidence_replay_pin_and_verify_matrix(req_dir, reqs, tmp_path):
     # the pin line goes into the requirement file and verify's plan runs that point
     pin = ev["pin"]
     assert tomllib.loads(pin["toml"])["pinned"][0] == pytest.approx(ev["worst"]["point"])
-    assert pin["example"].startswith("@example(") and "TST-FALS-001" in pin["example"]
+    assert pin["example"].startswith("@example(point=") and "# TST-FALS-001:" in pin["example"]
+    # the pin line is a valid decorator expression: its arguments are the worst point and pair
+    kwargs = eval(pin["example"].split("  #")[0][1:], {"example": lambda **kw: kw})
+    assert kwargs == {"point": ev["worst"]["point"], "pair": (1, "AFTSMC")}
     text = ff.PLANTED.replace('  samples = 2\n  quick_samples = 1\n', f'  samples = 2\n  quick_samples = 1\n  {pin["toml"]}\n', 1)
     pinned = parse_requirements(text, "planted.toml")["TST-FALS-001"]
     assert pinned.plan.pinned[0] == pytest.approx(ev["worst"]["point"])

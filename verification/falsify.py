@@ -375,9 +375,12 @@ def _search(req: Requirement, plan: BudgetPlan, ev: _Evaluator, seed: int, progr
         return info
     de_seed = int(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, uid_key(req.uid), _TAG_DE]).generate_state(1)[0])
     try:
-        differential_evolution(energies, [(-FACE_MARGIN, 1.0 + FACE_MARGIN)] * len(free), init=init, maxiter=plan.generations,
-                               strategy="best1bin", mutation=(0.5, 1.0), recombination=0.7, rng=de_seed,
-                               polish=False, tol=0.0, atol=0.0, updating="deferred", vectorized=True)
+        import inspect
+        seed_kw = "rng" if "rng" in inspect.signature(differential_evolution).parameters else "seed"  # scipy < 1.15
+        differential_evolution(energies, [(-FACE_MARGIN, 1.0 + FACE_MARGIN)] * len(free), init=init,
+                               maxiter=plan.generations, strategy="best1bin", mutation=(0.5, 1.0),
+                               recombination=0.7, polish=False, tol=0.0, atol=0.0, updating="deferred",
+                               vectorized=True, **{seed_kw: de_seed})
     except _BudgetExhausted:  # pragma: no cover - the plan never asks for more than it allows
         pass
     return info
@@ -562,15 +565,19 @@ def _json_num(x):
     return "inf" if x > 0 else "-inf"
 
 
-def _pin(req: Requirement, point: dict) -> dict:
-    """The worst point as a ``pinned`` entry of the requirement file and as a hypothesis @example."""
+def _pin(req: Requirement, run: FalsifyRun, seed: int) -> dict:
+    """The worst case as a ``pinned`` entry of the requirement file and as a hypothesis ``@example``
+    in the form of ``tests/test_property_requirements.py`` (``point=``, ``pair=``, uid in a comment)."""
     from .report import toml_dumps
-    plain = {k: v for k, v in sorted(point.items()) if not k.startswith("params.")}
-    params = {k[len("params."):]: v for k, v in sorted(point.items()) if k.startswith("params.")}
+    point = dict(sorted(run.point.items()))
+    plain = {k: v for k, v in point.items() if not k.startswith("params.")}
+    params = {k[len("params."):]: v for k, v in point.items() if k.startswith("params.")}
     table = dict(plain, **({"params": params} if params else {}))
     line = toml_dumps({"pinned": [table]}).strip()
-    example = f"@example({json.dumps(dict(sorted(point.items())))})  # {req.uid}: falsify worst case"
-    return {"point": dict(sorted(point.items())), "toml": line, "example": example}
+    rob = run.robustness
+    example = (f"@example(point={point!r}, pair=({run.task}, {run.controller!r}))  # {req.uid}: worst case of "
+               f"freeswing falsify (seed {seed}), robustness {rob:.6g} {req.criterion.unit}")
+    return {"point": point, "pair": [run.task, run.controller], "toml": line, "example": example}
 
 
 def evidence(res: FalsifyResult, *, out_dir, requirements_dir=None, fmu_dir=None, runner_name="cosim",
@@ -623,7 +630,7 @@ def evidence(res: FalsifyResult, *, out_dir, requirements_dir=None, fmu_dir=None
                    "scenario_file": worst_file} if w else None),
         "alpha_star": a.get("alpha_star"), "alpha_lo": a.get("alpha_lo"), "alpha_hi": a.get("alpha_hi"),
         "alpha": dict(a, critical_scenario_file=crit_file),
-        "pin": _pin(req, w.point) if w else None,
+        "pin": _pin(req, w, res.seed) if w else None,
         "reproduce": reproduce,
         "log": [r.to_dict() for r in res.runs],
         "provenance": prov,
