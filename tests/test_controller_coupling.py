@@ -13,7 +13,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from controller_fmu import ControllerConfig, NominalModel, Partition, SwingFailureController
-from controller_fmu.attitude import attitude_kinematics, error_quat
+from controller_fmu.attitude import attitude_kinematics
 from controller_fmu.coupling import (Coupling, coupling_matrices, eef_acceleration_map, sigma_min,
                                      torque_inverse)
 from controller_fmu.nominal import DEFAULT_MODEL
