@@ -2,8 +2,9 @@
 
 The study is the six runs of model-and-control.md §7 (P = 3, Q = 5, alpha = 0.1, k = 0.1,
 b = 0.03 per controlled variable), each with the null-space damping sweep
-``K_n in {0, 0.2, 0.5}`` (the headline uses one stated K_n), plus the baseline controller of each
-task. Every run of a task uses the same scenario file (``verification/scenarios/study_task1.toml``
+``K_n in {0, 0.2, 0.5}`` plus the headline K_n (the controller's default unless the scenario sets
+it), plus the baseline controller of each task. The full study (not ``--quick``) adds a clearly
+separated supplementary sensitivity: the task-1 runs with the disturbance scaled by 0, 0.25, 0.5. Every run of a task uses the same scenario file (``verification/scenarios/study_task1.toml``
 and ``study_task2.toml``: the uncertainty and the disturbance are fixed there); only the controller,
 eta and K_n change. Runs go in process (:func:`verification.loop.run_inprocess`) on a local process
 pool.
@@ -21,6 +22,8 @@ Definitions (stated again in compare.md):
   holds from some time ``<= 25 s`` to the end (task 2: the final target of the quintic);
   ``settle_time_s`` is the first time from which it holds to the end;
 - *completes* (task 2): converged and the base attitude error stays below 1 deg;
+- *diverged at*: the first sample with a torque clip (``|tau| = tau_max``) or a passive error
+  above 45 deg; metrics marked "before divergence" use the samples before it;
 - *overshoot*: the largest excursion of a passive joint past its target in the direction of
   motion, deg;
 - ``max_abs_s_steady``: max ``|s|`` over every controlled variable for ``t >= 25 s``;
@@ -55,6 +58,8 @@ __all__ = [
     "SEED_RUNS",
     "BASELINE_RUNS",
     "K_N_SWEEP",
+    "DIST_SCALES",
+    "DIST_SCALE_RUNS",
     "RUN_FIELDS",
     "CONV_TOL_DEG",
     "DEADLINE_S",
@@ -64,6 +69,7 @@ __all__ = [
     "headline_k_n",
     "plan_jobs",
     "run_metrics",
+    "reaching_and_sliding",
     "lumped_delta",
     "design_analysis",
     "evaluate_claims",
@@ -911,7 +917,8 @@ def markdown_report(runs, *, design: dict, quick: bool, headline: dict, figures:
           "≈ 0 and so is δ_model at t = 0.)\n")
     w("### 5.2 δ along the runs (headline K_n)\n")
     w(f"Statistics over the run up to its divergence (if any); the first column over 0–{DELTA_EARLY_S:g} s only, "
-      "where the configuration is still near θ0 (where the design analysis of §5.1 was made).\n")
+      "before any run diverges (the design analysis of §5.1 is at θ0; along a run the configuration moves and "
+      "the gain from disturbance to δ changes with it).\n")
     w(f"| run | η | channel | max\\|δ\\| 0–{DELTA_EARLY_S:g} s | max\\|δ\\| | max\\|δ_dist\\| | max\\|δ_model\\| | rms δ "
       "| share of time \\|δ\\| > η | η > max\\|δ\\|? |")
     w("|---|---|---|---|---|---|---|---|---|---|")
@@ -1001,8 +1008,8 @@ def _rng(vals, fmt="{:.2f}"):
     vals = [v for v in vals if v is not None]
     if not vals:
         return "–"
-    lo, hi = min(vals), max(vals)
-    return fmt.format(lo) if lo == hi else f"{fmt.format(lo)}–{fmt.format(hi)}"
+    lo, hi = fmt.format(min(vals)), fmt.format(max(vals))
+    return lo if lo == hi else f"{lo}–{hi}"
 
 
 def _findings(runs, H) -> str:
