@@ -141,17 +141,24 @@ def _panel_base(ax, trace, *, legend=True):
 
 # --------------------------------------------------------------------------- run figures
 def _mark_divergence(axes, trace, t_div):
-    """Dashed line at the divergence time; passive-angle panel limited to target +-90 deg after it."""
+    """Dashed line at the divergence time; the y-ranges follow the samples before it.
+
+    ``axes`` = [passive angles, s, torques, base attitude] panels of one run."""
     if t_div is None:
         return
     for a in axes:
         a.axvline(t_div, color="r", ls="--", lw=0.9)
+    pre = trace.t < t_div
     tgt = np.asarray(trace.meta["target"], dtype=float) * _DEG
     q0 = trace["q"][0, trace.passive_index] * _DEG
     lo, hi = min(tgt.min(), q0.min()) - 90.0, max(tgt.max(), q0.max()) + 90.0
     axes[0].set_ylim(lo, hi)
-    axes[0].annotate(f"diverged at {t_div:.2f} s", (t_div, hi), fontsize=7, color="r",
+    axes[0].annotate(f"diverged at {t_div:.2f} s (ranges: before it)", (t_div, hi), fontsize=7, color="r",
                      xytext=(-4, -12), textcoords="offset points", ha="right")
+    if pre.sum() > 1:
+        for a, name in ((axes[1], "s"), (axes[2], "tau")):
+            top = float(np.max(np.abs(trace[name][pre]))) * 1.3 + 1e-9
+            a.set_ylim(-top, top)
 
 
 def plot_run(trace, path, *, title: str, b: float = 0.03, t_diverged=None) -> Path:
