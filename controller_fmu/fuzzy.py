@@ -120,6 +120,8 @@ class FuzzyEstimator:
         self._tmp = np.empty((m, N_RULES))
         self._step = np.empty(m)
         self._step_col = self._step[:, None]
+        self._tmax_l = self.theta_max.tolist()
+        self._bound = [0.0] * m
         self.reset()
 
     def prior_theta(self):
@@ -134,6 +136,7 @@ class FuzzyEstimator:
             self.theta[...] = 0.0
         self.xi[...] = 0.0
         self.d_hat[...] = 0.0
+        self._bound = np.abs(self.theta).max(axis=1).tolist()
 
     def estimate(self, s, sd):
         """``d_hat = theta^T xi(s, s_dot)`` (m,); stores ``xi`` for :meth:`adapt`.
@@ -165,9 +168,22 @@ class FuzzyEstimator:
 
     def adapt(self, s):
         """One forward-Euler step ``theta += dt gamma s xi`` then projection ``|theta| <= theta_max``
-        (uses the ``xi`` of the last :meth:`estimate`)."""
-        np.multiply(self._gdt, s, out=self._step)
+        (uses the ``xi`` of the last :meth:`estimate`).
+
+        The projection is exact; it is skipped while a running upper bound of ``max |theta_l|``
+        per channel (previous bound + ``|dt gamma s|``, since ``0 <= xi_l <= 1``) stays below
+        ``theta_max``, and the bound is refreshed whenever the clip runs."""
+        step = self._step
+        np.multiply(self._gdt, s, out=step)
         np.multiply(self._step_col, self.xi, out=self._tmp)
         self.theta += self._tmp
-        np.minimum(self.theta, self._tmax_col, out=self.theta)
-        np.maximum(self.theta, -self._tmax_col, out=self.theta)
+        bound = self._bound
+        clip = False
+        for j, g in enumerate(step.tolist()):
+            bound[j] += abs(g)
+            if bound[j] > self._tmax_l[j]:
+                clip = True
+        if clip:
+            np.minimum(self.theta, self._tmax_col, out=self.theta)
+            np.maximum(self.theta, -self._tmax_col, out=self.theta)
+            self._bound = np.abs(self.theta).max(axis=1).tolist()

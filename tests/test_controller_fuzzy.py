@@ -153,3 +153,19 @@ def test_vectorised_channels_are_independent():
         one.adapt(s[1:2])
     assert np.allclose(est.theta[1], one.theta[0], atol=1e-15)
     assert np.allclose(est.estimate(s, sd)[1], one.estimate(s[1:2], sd[1:2])[0], atol=1e-15)
+
+
+def test_lazy_projection_equals_clipping_every_step():
+    """The skipped clip (running bound) gives exactly the always-projected parameters."""
+    rng = np.random.default_rng(11)
+    est = make(m=2, gamma=300.0, theta_max=0.2)
+    ref = np.zeros((2, 49))
+    for _ in range(3000):
+        s = rng.normal(0, 0.02, 2)
+        sd = rng.normal(0, 0.5, 2)
+        est.estimate(s, sd)
+        xi = est.xi.copy()
+        est.adapt(s)
+        ref = np.clip(ref + 1e-3 * 300.0 * s[:, None] * xi, -0.2, 0.2)
+        assert np.allclose(est.theta, ref, atol=1e-13)
+    assert np.abs(ref).max() == pytest.approx(0.2)     # the bound was active during the run
