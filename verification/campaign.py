@@ -365,6 +365,12 @@ def run_unit(unit: Unit, runners: dict, criteria: dict) -> dict:
                                    reason=f"monitor crashed: {type(exc).__name__}: {exc}")
         results.append(mr.to_dict())
     plot = _plot_data(traces[None]) if None in traces else {}
+    if plot:
+        plot["variants"] = {}
+        for vname, _, _ in unit.variants:
+            if vname in traces:
+                vd = _plot_data(traces[vname])
+                plot["variants"][vname] = {k: vd[k] for k in ("t", "passive_q_deg") if k in vd}
     if None in traces:
         status = str(traces[None].meta.get("status", "ok")) if status == "ok" else status
     return {"key": unit.key, "status": status, "error": error, "wall_s": time.perf_counter() - t0,

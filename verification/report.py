@@ -280,6 +280,8 @@ def evidence_record(req, o, reqs, prov: dict, cex_files: dict, generated_at: str
 
 # ============================================================================ plots
 def _plot(req, o, path: Path) -> bool:
+    """PNG of the worst run: passive angles and their error to target, sliding variables,
+    active torques, base attitude, and a summary of the run (matplotlib Agg)."""
     data = o.worst_plot
     if not data or "t" not in data:
         return False
@@ -288,47 +290,78 @@ def _plot(req, o, path: Path) -> bool:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    c = req.criterion
+    w = o.worst
     t = np.asarray(data["t"])
-    fig, axs = plt.subplots(2, 2, figsize=(11, 6.2), sharex=True, dpi=100)
+    fig, axs = plt.subplots(3, 2, figsize=(11, 8.6), dpi=100)
     fig.patch.set_facecolor("white")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    joints = data.get("passive_joints", [])
+    targets = data.get("target_deg", [])
+    variants = sorted((data.get("variants") or {}).items())
+    dotted = (0, (1, 1.5))
+
     ax = axs[0, 0]
     if "passive_q_deg" in data:
         q = np.asarray(data["passive_q_deg"])
-        for i, j in enumerate(data.get("passive_joints", [])):
-            c = colors[i % len(colors)]
-            ax.plot(t, q[:, i], color=c, lw=1.4, label=f"joint {j}")
-            if i < len(data.get("target_deg", [])):
-                ax.axhline(data["target_deg"][i], color=c, ls="--", lw=0.9, alpha=0.8)
+        for i, j in enumerate(joints):
+            ax.plot(t, q[:, i], color=colors[i % len(colors)], lw=1.4, label=f"joint {j}")
+            if i < len(targets):
+                ax.axhline(targets[i], color=colors[i % len(colors)], ls="--", lw=0.9, alpha=0.8)
+        for vname, vd in variants:
+            if "passive_q_deg" in vd:
+                vq = np.asarray(vd["passive_q_deg"])
+                for i, j in enumerate(joints):
+                    ax.plot(vd["t"], vq[:, i], color=colors[i % len(colors)], lw=1.0, ls=dotted,
+                            label=f"joint {j} ({vname})")
         ax.legend(fontsize=8, loc="best", frameon=False)
-    ax.set_title("passive joint angles (deg; dashed: target)", fontsize=10)
+    ax.set_title("passive joint angles (deg; dashed: target" + ("; dotted: variant run)" if variants else ")"),
+                 fontsize=10)
+
     ax = axs[0, 1]
+    if "passive_q_deg" in data and targets:
+        q = np.asarray(data["passive_q_deg"])
+        for i, j in enumerate(joints):
+            ax.plot(t, np.maximum(np.abs(q[:, i] - targets[i]), 1e-6), color=colors[i % len(colors)], lw=1.3,
+                    label=f"joint {j}")
+        for vname, vd in variants:
+            if "passive_q_deg" in vd:
+                vq = np.asarray(vd["passive_q_deg"])
+                for i, j in enumerate(joints):
+                    ax.plot(vd["t"], np.maximum(np.abs(vq[:, i] - targets[i]), 1e-6), color=colors[i % len(colors)],
+                            lw=1.0, ls=dotted, label=f"joint {j} ({vname})")
+        ax.set_yscale("log")
+        if c is not None and c.unit == "deg" and c.bound and "passive" in " ".join(str(r) for _, r in c.signals):
+            ax.axhline(c.bound, color="#cf222e", ls=":", lw=1.2, label=f"tolerance {_g(c.bound)} deg")
+        ax.legend(fontsize=8, loc="best", frameon=False)
+    ax.set_title("passive joint error |θ − θ_target| (deg, log)", fontsize=10)
+
+    ax = axs[1, 0]
     if "s" in data:
-        s = np.asarray(data["s"])
-        for i in range(s.shape[1]):
-            ax.plot(t, s[:, i], lw=1.1, label=f"s{i + 1}")
+        sv = np.asarray(data["s"])
+        for i in range(sv.shape[1]):
+            ax.plot(t, sv[:, i], lw=1.1, label=f"s{i + 1}")
         ax.legend(fontsize=8, loc="best", frameon=False, ncol=2)
-        a = np.abs(s[np.isfinite(s)])
+        a = np.abs(sv[np.isfinite(sv)])
         if a.size and a.max() > 1e3 * max(np.median(a), 1e-12):
             ax.set_yscale("symlog", linthresh=max(1e-9, float(np.median(a))))
     ax.set_title("sliding variables s (rad/s)", fontsize=10)
-    ax = axs[1, 0]
+
+    ax = axs[1, 1]
     if "tau_active" in data:
         tau = np.asarray(data["tau_active"])
         for i, j in enumerate(data.get("active_joints", [])):
             ax.plot(t, tau[:, i], lw=1.0, label=f"joint {j}")
-        ax.legend(fontsize=7, loc="best", frameon=False, ncol=3)
-        c = req.criterion
-        if c is not None and c.unit == "N.m" and c.bound and tau.size:
+        if c is not None and c.unit == "N.m" and c.bound and tau.size and "tau_abs" in " ".join(str(r) for _, r in c.signals):
             for sgn in (1, -1):
-                side = np.max(sgn * tau)
-                if side > 0.3 * c.bound:   # show the rating on the side(s) the torque goes
-                    ax.axhline(sgn * c.bound, color="#cf222e", ls=":", lw=1.2, label="rating" if sgn > 0 else None)
+                if np.max(sgn * tau) > 0.3 * c.bound:   # the rating on the side(s) the torque goes
+                    ax.axhline(sgn * c.bound, color="#cf222e", ls=":", lw=1.2)
+        ax.legend(fontsize=7, loc="best", frameon=False, ncol=3)
         if tau.size and np.max(np.abs(tau)) > 50 * max(1e-9, np.percentile(np.abs(tau), 95)):
             ax.set_yscale("symlog", linthresh=max(1e-6, float(np.percentile(np.abs(tau), 95))))
     ax.set_title("active joint torques (N·m)", fontsize=10)
-    ax.set_xlabel("time (s)")
-    ax = axs[1, 1]
+
+    ax = axs[2, 0]
     if "base_att_err_deg" in data:
         b = np.asarray(data["base_att_err_deg"])
         for i, lab in enumerate("xyz"):
@@ -337,16 +370,36 @@ def _plot(req, o, path: Path) -> bool:
         ax.legend(fontsize=8, loc="best", frameon=False, ncol=4)
     ax.set_title("base attitude deviation (deg)", fontsize=10)
     ax.set_xlabel("time (s)")
-    for a in axs.flat:
+    axs[1, 0].set_xlabel("")
+    for a in list(axs.flat)[:5]:
         a.grid(True, alpha=0.3)
         a.tick_params(labelsize=8)
         a.margins(x=0)
-    w = o.worst
-    rob, pct = fmt_robustness(w.robustness if w else None, req.criterion.unit if req.criterion else "1",
-                              req.criterion.bound if req.criterion else None)
+    axs[1, 1].set_xlabel("time (s)")
+
+    ax = axs[2, 1]
+    ax.axis("off")
+    rob, pct = fmt_robustness(w.robustness if w else None, c.unit if c else "1", c.bound if c else None)
+    res = w.result if w else {}
+    lines = [
+        ("requirement", req.uid),
+        ("run", f"{w.kind} {w.index}: {TASK_NAMES.get(w.task, w.task)}, {w.controller}"),
+        ("verdict", str(w.verdict)),
+        ("robustness", f"{rob}  ({pct} of the bound)"),
+    ]
+    if res.get("settle_time_s") is not None:
+        lines.append(("settled at", f"{_g(res['settle_time_s'])} s (time margin {_g(res.get('time_margin_s'))} s)"))
+    if res.get("first_violation_s") is not None:
+        lines.append(("first violation", f"{_g(res['first_violation_s'])} s"))
+    for k, v in sorted(w.point.items()):
+        lines.append((k, _g(v, 4)))
+    ax.text(0.0, 1.0, "\n".join(f"{k}" for k, _ in lines), va="top", ha="left", fontsize=9, color="#59636e",
+            transform=ax.transAxes, family="monospace")
+    ax.text(0.36, 1.0, "\n".join(f"{v}" for _, v in lines), va="top", ha="left", fontsize=9,
+            transform=ax.transAxes, family="monospace")
     fig.suptitle(f"{req.uid} — worst run: {w.kind} {w.index}, {TASK_NAMES.get(w.task, w.task)}, {w.controller}"
                  f" — robustness {rob}", fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
     fig.savefig(path, format="png")
     plt.close(fig)
     return True
