@@ -61,13 +61,11 @@ def _campaign_table(camp) -> dict:
 
 # ----------------------------------------------------------------------------- identical evidence
 def test_falsify_on_dask_equals_local_pool(cluster, req_dir, tmp_path):
-    _, client = cluster
+    """``freeswing falsify --scheduler ADDR`` (its own client) writes the pool's evidence."""
+    cl, _ = cluster
     args = ["TST-FALS-002", "--budget", "30", "--seed", "5", "--requirements", str(req_dir)]
-    with LocalPoolExecutor(2) as pool:
-        cli_main(args + ["--out", str(tmp_path / "pool")], runner=ff.fake_runner, executor=pool)
-    ex = DaskExecutor(client)
-    assert ex.workers == 2
-    cli_main(args + ["--out", str(tmp_path / "dask")], runner=ff.fake_runner, executor=ex)
+    cli_main(args + ["--out", str(tmp_path / "pool"), "--workers", "2"], runner=ff.fake_runner)
+    cli_main(args + ["--out", str(tmp_path / "dask"), "--scheduler", cl.scheduler_address], runner=ff.fake_runner)
     a = _json(tmp_path / "pool" / "TST-FALS-002.json")
     b = _json(tmp_path / "dask" / "TST-FALS-002.json")
     assert a == b
@@ -197,6 +195,16 @@ def test_worker_killed_mid_campaign_is_retried_nothing_lost_or_doubled(cluster, 
     def has_shipment(dask_worker, digest=digest):
         return (worker_fmu_dir(digest, dask_worker.local_directory) / "Dummy.fmu").read_bytes()
 
+    assert set(client.run(has_shipment).values()) == {b"not really an FMU"}
+
+    # a shipment folder that vanished (e.g. a cleaned scratch dir) is rewritten before the next task runs
+    def remove_shipment(dask_worker, digest=digest):
+        import shutil
+        shutil.rmtree(worker_fmu_dir(digest, dask_worker.local_directory))
+
+    client.run(remove_shipment)
+    again = run_campaign(reqs, ff.fake_runner, seed=4, executor=ex, only=["TST-FALS-002"])
+    assert _campaign_table(again)["TST-FALS-002"] == _campaign_table(ref)["TST-FALS-002"]
     assert set(client.run(has_shipment).values()) == {b"not really an FMU"}
 
 

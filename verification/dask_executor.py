@@ -157,6 +157,30 @@ class ShippedCosimRunner(CosimRunner):
         return f"ShippedCosimRunner({self.digest[:12]})"
 
 
+def _ensure_shipments(digests) -> None:
+    """On a worker: make sure every shipment is on disk (re-running its plugin if the folder went
+    missing); raise otherwise, so the task fails *outside* the run and Dask retries it."""
+    if not digests:
+        return
+    from distributed import get_worker
+    worker = get_worker()
+    for digest in digests:
+        d = worker_fmu_dir(digest, worker.local_directory)
+        if d.is_dir():
+            continue
+        plugin = worker.plugins.get(f"freeswing-fmus-{digest[:16]}")
+        if plugin is not None:
+            plugin.setup(worker)
+        if not d.is_dir():
+            raise RuntimeError(f"FMU shipment {digest[:12]} is not on worker {worker.address}")
+
+
+def _call_on_worker(fn, digests, item, *args):
+    """The task Dask runs: check the FMU shipments, then the campaign's own function."""
+    _ensure_shipments(digests)
+    return fn(item, *args)
+
+
 # =============================================================================== executor
 class DaskExecutor(Executor):
     """Runs campaign work on a Dask cluster.
@@ -248,9 +272,10 @@ class DaskExecutor(Executor):
         if not items:
             return
         args = tuple(self._localise(a) for a in args)
+        digests = tuple(sorted(set(self._shipped.values())))
         token = uuid.uuid4().hex[:12]
-        futures = [self.client.submit(fn, it, *args, key=f"freeswing-{token}-{i:06d}", pure=False,
-                                      retries=self.retries) for i, it in enumerate(items)]
+        futures = [self.client.submit(_call_on_worker, fn, digests, it, *args, key=f"freeswing-{token}-{i:06d}",
+                                      pure=False, retries=self.retries) for i, it in enumerate(items)]
         index = {f.key: i for i, f in enumerate(futures)}
         seen = set()
         try:
