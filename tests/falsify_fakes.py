@@ -16,7 +16,6 @@ Module-level functions (picklable by reference for process pools and Dask worker
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

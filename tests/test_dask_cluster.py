@@ -18,7 +18,7 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 import falsify_fakes as ff  # noqa: E402
-from verification.campaign import (CosimRunner, LocalPoolExecutor, SerialExecutor,  # noqa: E402
+from verification.campaign import (CosimRunner, SerialExecutor,  # noqa: E402
                                    make_executor, run_campaign)
 from verification.dask_executor import (DaskExecutor, ShippedCosimRunner, worker_fmu_dir)  # noqa: E402
 from verification.falsify import cli_main  # noqa: E402

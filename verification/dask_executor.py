@@ -45,7 +45,6 @@ _ADDRESS_RE = re.compile(r"^(?:(tcp|tls|inproc|ucx|ws|wss)://)?(\[[0-9a-fA-F:]+\
 
 def _import_distributed(scheduler):
     try:
-        import distributed  # noqa: F401
         from distributed import Client, as_completed
         from distributed.diagnostics.plugin import WorkerPlugin
     except ImportError:

@@ -13,8 +13,12 @@ scenario; a requirement with variants costs ``1 + n_variants`` simulations per e
    ``scipy.optimize.differential_evolution`` with a fixed seed, deferred updating and a
    vectorised objective, so each generation is one batch of independent runs handed to the
    campaign executor (serial, local pool or Dask) and the result does not depend on the executor
-   or the worker count. The initial population is a seeded Latin hypercube whose first member is
-   the requirement's nominal point. The objective at a point is the minimum robustness over the
+   or the worker count. The optimiser's box is the unit box widened by :data:`FACE_MARGIN` on
+   each side, and coordinates outside [0, 1] are clipped onto the envelope's faces: worst cases
+   often sit on faces and corners (largest disturbance, heaviest truth model), which a search
+   strictly inside the box reaches with probability zero; points that clip to the same envelope
+   point run once. The initial population is a seeded Latin hypercube whose first member is the
+   requirement's nominal point. The objective at a point is the minimum robustness over the
    plan's (task, controller) pairs: the point is run under every pair. Every run goes through
    :func:`verification.campaign.run_unit`, the same runner / monitor path as ``freeswing verify``.
 2. **Critical disturbance scale.** With the worst case's task and controller fixed, the
@@ -55,7 +59,7 @@ import numpy as np
 
 from .campaign import (CosimRunner, Evaluation, Unit, make_executor, run_unit, scenario_for, uid_key)
 from .errors import FreeswingInputError
-from .monitors import FAIL, INCONCLUSIVE
+from .monitors import INCONCLUSIVE
 from .requirements import Requirement, load_requirements
 from .scenario import TASK_NAMES, Scenario
 
