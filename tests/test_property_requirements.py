@@ -136,8 +136,13 @@ def test_property_passive_joints_converge(cosim, point, pair):
 
 @pytest.mark.req("CTL-ROB-001")
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="CTL-ROB-001 FAILs on part of its envelope: where the disturbance is "
+                   "small or slow, TSMC at eta = 0.1 converges too (pinned counterexample); strict: if this "
+                   "starts to pass, the finding in requirements/control.toml needs revisiting")
 @settings(max_examples=budget(1))
 @given(point=envelope("CTL-ROB-001"))
+# CTL-ROB-001: counterexample found by the discovery profile (robustness -0.243 deg), also pinned in the requirement
+@example(point={"link_mass_pct": 10.0, "link_inertia_pct": 10.0, "dist_amplitude_Nm": 3.0, "dist_frequency_Hz": 0.5})
 def test_property_aftsmc_needs_smaller_eta_than_tsmc(cosim, point):
     check(REQS["CTL-ROB-001"], point, (1, "AFTSMC"), cosim)
 

@@ -3,7 +3,8 @@
 Per requirement and per (task, controller) pair of its plan, a campaign runs
 
 - the **nominal** scenario (the plan's nominal envelope point),
-- the **pinned** counterexamples (envelope points kept in the requirement file), and
+- the **pinned** counterexamples (envelope points kept in the requirement file; ``--quick``: the
+  first one), and
 - an i.i.d. uniform **sample** of the envelope box: point j of requirement ``uid`` is drawn from
   ``numpy.random.SeedSequence([seed, uid_key(uid), j])``, so it depends on nothing but
   (seed, uid, j): not on the executor, the number of workers, the order runs finish in, or the
@@ -243,7 +244,8 @@ def plan_campaign(reqs: RequirementSet, *, seed: int = 0, quick: bool = False, o
         plan = req.plan
         count = plan.quick_samples if quick else plan.samples
         points = [("nominal", 0, plan.nominal, int(seed))]
-        points += [("pinned", i, p, int(seed)) for i, p in enumerate(plan.pinned)]
+        pinned = plan.pinned[:1] if quick else plan.pinned     # --quick: the first pinned point only
+        points += [("pinned", i, p, int(seed)) for i, p in enumerate(pinned)]
         points += [("sample", j, p, s) for j, (p, s) in enumerate(sample_points(req, seed, count))]
         for kind, idx, point, run_seed in points:
             for task, ctrl in plan.pairs:
