@@ -362,15 +362,42 @@ def run_cosim(scenario: Scenario, fmu_dir=None, *, scheme: str = "gauss-seidel",
     return trace
 
 
-def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, profile) -> Trace:
-    from fmpy.fmi2 import fmi2True
+_GET_SIG = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p)
+_STEP_SIG = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
 
+
+def _raw_function(inst: FmuInstance, name: str, argtypes: tuple):
+    """The FMU's ``name`` as a bare ctypes function taking addresses as ints (no fmpy wrapper,
+    no argument conversion beyond ints and floats). Returns the fmi2Status as an int."""
+    fn = inst.fmu._functions[name]
+    proto = ctypes.CFUNCTYPE(ctypes.c_int, *argtypes)
+    return proto(ctypes.cast(fn, ctypes.c_void_p).value)
+
+
+def _on_status(inst: FmuInstance, what: str, status: int, mark: int) -> None:
+    """Non-OK status of a raw call: a Warning is recorded; Discard or worse raises
+    :class:`FmiStatusError` with the messages logged since ``mark`` (as :meth:`FmuInstance.call`)."""
+    if status == 1:
+        inst.logs.append((1, "master", f"{what} returned fmi2Warning"))
+        return
+    if status >= 4:
+        inst.fatal = True
+    raise FmiStatusError(inst.name, what, status, inst.reason(mark))
+
+
+def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, profile) -> Trace:
+    """The stepping loop.
+
+    Hot path (one macro step = 5 FMI exchange calls and 2 doSteps): the fmi2 functions are
+    called as bare ctypes functions on precomputed value-reference arrays, and every value
+    buffer is a row of the trace arrays themselves (addresses computed once), so nothing is
+    allocated or copied per step except the measurement gather (one ``np.take``).
+    """
     h = float(sc.comm_step)
     N = sc.n_steps
     n_p = len(sc.failed_joints)
     m = n_p + (3 if sc.task == 2 else 0)
     p_names = [x for b in _PLANT_OUT for x in P.names(b)]
-    p_out = _Port(P, p_names)
     p_off, o = {}, 0
     for b in _PLANT_OUT:
         k = len(P.names(b))
@@ -381,32 +408,50 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     if c_in.n != meas_idx.size:
         raise FreeswingInputError("controller FMU inputs do not match the plant FMU outputs")
     c_names = [x for b in _CTRL_OUT for x in C.names(b)]
-    c_out = _Port(C, c_names)
     c_off, o = {}, 0
     for b in _CTRL_OUT:
         k = len(C.names(b))
         c_off[b] = slice(o, o + k)
         o += k
-    c_sat = _Port(C, ["saturated"], ctypes.c_int)
-    p_tau = _Port(P, P.names("tau"))
     tau_sl = c_off["tau"]
-    if p_tau.n != tau_sl.stop - tau_sl.start:
+    p_tau_vr = (ctypes.c_uint * len(P.names("tau")))(*[P.vr(x) for x in P.names("tau")])
+    n_tau = len(p_tau_vr)
+    if tau_sl.start != 0 or n_tau != tau_sl.stop:
         raise FreeswingInputError("controller FMU tau does not match the plant FMU tau")
+    p_vr = (ctypes.c_uint * len(p_names))(*[P.vr(x) for x in p_names])
+    c_vr = (ctypes.c_uint * len(c_names))(*[C.vr(x) for x in c_names])
+    sat_vr = (ctypes.c_uint * 1)(C.vr("saturated"))
+    n_pout, n_cout, n_in = len(p_vr), len(c_vr), c_in.n
 
-    Pf, Pc, Cf, Cc = P.fmu, P.c, C.fmu, C.c
-    p_get, c_set, c_get, p_set = Pf.fmi2GetReal, Cf.fmi2SetReal, Cf.fmi2GetReal, Pf.fmi2SetReal
-    c_geti, p_step, c_step = Cf.fmi2GetInteger, Pf.fmi2DoStep, Cf.fmi2DoStep
-    call_p, call_c = P.call, C.call
-    prows = np.empty((N + 1, p_out.n))
-    crows = np.empty((N + 1, c_out.n))
-    srows = np.empty((N + 1, 1))
-    pview, cview, inview, tauview = p_out.view, c_out.view, c_in.view, p_tau.view
+    # trace buffers; the FMI calls read and write their rows in place
+    prows = np.empty((N + 1, n_pout))
+    crows = np.empty((N + 1, n_cout))
+    srows = np.zeros(N + 1, dtype=np.intc)
+    p_base, p_stride = prows.ctypes.data, prows.strides[0]
+    c_base, c_stride = crows.ctypes.data, crows.strides[0]
+    s_base, s_stride = srows.ctypes.data, srows.strides[0]
+    tau0 = np.zeros(n_cout)              # Jacobi: the controller's outputs before its first step
+    inview = c_in.view
+    in_addr = ctypes.addressof(c_in.buf)
+    a_pvr, a_cvr, a_cin = ctypes.addressof(p_vr), ctypes.addressof(c_vr), ctypes.addressof(c_in.vr)
+    a_satvr, a_ptau = ctypes.addressof(sat_vr), ctypes.addressof(p_tau_vr)
+
+    p_get = _raw_function(P, "fmi2GetReal", _GET_SIG)
+    p_set = _raw_function(P, "fmi2SetReal", _GET_SIG)
+    p_step = _raw_function(P, "fmi2DoStep", _STEP_SIG)
+    c_get = _raw_function(C, "fmi2GetReal", _GET_SIG)
+    c_set = _raw_function(C, "fmi2SetReal", _GET_SIG)
+    c_geti = _raw_function(C, "fmi2GetInteger", _GET_SIG)
+    c_step = _raw_function(C, "fmi2DoStep", _STEP_SIG)
+    Pc, Cc = P.c, C.c
+    plogs, clogs = P.logs, C.logs
     jacobi = scheme == "jacobi"
     if jacobi:
-        # the controller's outputs before its first step (start values) are what a Jacobi
-        # master hands the plant for [t_0, t_1]
-        call_c("fmi2GetReal", c_get, Cc, c_out.vr, c_out.n, c_out.buf)
-        tau_prev = cview[tau_sl].copy()
+        st = c_get(Cc, a_cvr, n_cout, tau0.ctypes.data)
+        if st:
+            _on_status(C, "fmi2GetReal", st, 0)
+    tau_prev = tau0.ctypes.data
+    take = np.take
     status = "ok"
     done = 0
     every = max(1, N // 100)
@@ -414,23 +459,37 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     t_get = t_set = t_ps = t_cs = 0.0
     for k in range(N + 1):
         t = k * h
+        prow = p_base + k * p_stride
+        crow = c_base + k * c_stride
         a = tic()
-        call_p("fmi2GetReal", p_get, Pc, p_out.vr, p_out.n, p_out.buf)
-        prows[k] = pview
-        inview[:] = pview[meas_idx]
+        mk = len(plogs)
+        st = p_get(Pc, a_pvr, n_pout, prow)
+        if st:
+            _on_status(P, "fmi2GetReal", st, mk)
+        take(prows[k], meas_idx, out=inview)
         b = tic()
-        call_c("fmi2SetReal", c_set, Cc, c_in.vr, c_in.n, c_in.buf)
+        mk = len(clogs)
+        st = c_set(Cc, a_cin, n_in, in_addr)
+        if st:
+            _on_status(C, "fmi2SetReal", st, mk)
         c = tic()
-        try:
-            call_c("fmi2DoStep", c_step, Cc, t, h, fmi2True)
-        except FmiStatusError as exc:
-            status = _stop_reason(exc, t)
-            break
+        mk = len(clogs)
+        st = c_step(Cc, t, h, 1)
+        if st:
+            try:
+                _on_status(C, "fmi2DoStep", st, mk)
+            except FmiStatusError as exc:
+                status = _stop_reason(exc, t)
+                break
         d = tic()
-        call_c("fmi2GetReal", c_get, Cc, c_out.vr, c_out.n, c_out.buf)
-        call_c("fmi2GetInteger", c_geti, Cc, c_sat.vr, 1, c_sat.buf)
-        crows[k] = cview
-        srows[k, 0] = c_sat.buf[0]
+        mk = len(clogs)
+        st = c_get(Cc, a_cvr, n_cout, crow)
+        if st:
+            _on_status(C, "fmi2GetReal", st, mk)
+        mk = len(clogs)
+        st = c_geti(Cc, a_satvr, 1, s_base + k * s_stride)
+        if st:
+            _on_status(C, "fmi2GetInteger", st, mk)
         done = k + 1
         e = tic()
         t_get += (b - a) + (e - d)
@@ -438,18 +497,24 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
         t_cs += d - c
         if k == N:
             break
+        # Gauss-Seidel: the torque just computed; Jacobi: the one of the previous step
         if jacobi:
-            tauview[:] = tau_prev
-            tau_prev = cview[tau_sl].copy()
+            tau_addr, tau_prev = tau_prev, crow
         else:
-            tauview[:] = cview[tau_sl]
-        call_p("fmi2SetReal", p_set, Pc, p_tau.vr, p_tau.n, p_tau.buf)
+            tau_addr = crow
+        mk = len(plogs)
+        st = p_set(Pc, a_ptau, n_tau, tau_addr)
+        if st:
+            _on_status(P, "fmi2SetReal", st, mk)
         f = tic()
-        try:
-            call_p("fmi2DoStep", p_step, Pc, t, h, fmi2True)
-        except FmiStatusError as exc:
-            status = _stop_reason(exc, t)
-            break
+        mk = len(plogs)
+        st = p_step(Pc, t, h, 1)
+        if st:
+            try:
+                _on_status(P, "fmi2DoStep", st, mk)
+            except FmiStatusError as exc:
+                status = _stop_reason(exc, t)
+                break
         t_set += f - e
         t_ps += tic() - f
         if progress is not None and k % every == 0:
@@ -464,7 +529,7 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     for b in _CTRL_OUT:
         arr = crows[:done, c_off[b]]
         sig[b] = (arr if b == "tau" else arr[:, :m]).copy()
-    sig["saturated"] = srows[:done].copy()
+    sig["saturated"] = srows[:done, None].astype(float)
     meta = {
         "scenario": sc.to_dict(),
         "passive_index": [int(i) for i in sc.passive_index],
