@@ -153,6 +153,24 @@ def _summary(reqs, camp, out, wall) -> None:
     con.print(f"report: {out / 'index.html'}")
 
 
+def _command_line(o) -> list:
+    """The verify command that reproduces these options (from the parsed values, not sys.argv)."""
+    argv = ["freeswing", "verify"]
+    if getattr(o, "quick", False):
+        argv.append("--quick")
+    for flag, attr, default in (("--workers", "workers", None), ("--scheduler", "scheduler", None),
+                                ("--requirements", "requirements", None), ("--out", "out", "out/verify"),
+                                ("--seed", "seed", 0)):
+        v = getattr(o, attr, default)
+        if v is not None and v != default:
+            argv += [flag, str(v)]
+    for uid in getattr(o, "only", None) or []:
+        argv += ["--only", uid]
+    if getattr(o, "strict", False):
+        argv.append("--strict")
+    return argv
+
+
 def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     """``freeswing verify``; returns the exit code (0 ran, 1 FAIL with --strict).
 
@@ -189,7 +207,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
         build = build_fmus(progress=sys.stderr.isatty())
         fmu_dir = build.directory
         runner, runner_name = CosimRunner(fmu_dir), "cosim"
-    argv = ["freeswing", "verify"] + (sys.argv[2:] if isinstance(args, argparse.Namespace) else list(args or []))
+    argv = _command_line(o)
     camp = run_verify(reqs, out, runner, seed=seed, quick=bool(getattr(o, "quick", False)), workers=workers,
                       scheduler=getattr(o, "scheduler", None), only=only, fmu_dir=fmu_dir,
                       progress=True, command=shlex.join(argv), requirements_dir=req_dir,
