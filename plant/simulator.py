@@ -17,7 +17,7 @@ from .disturbance import SinusoidalDisturbance
 from .errors import PlantError
 from .mjcf import apply_plant_options, load_model, resolve_model_file, scale_mass_properties
 
-__all__ = ["PlantConfig", "FreeFloatingPlant", "DEFAULT_Q0", "OUTPUT_NAMES"]
+__all__ = ["PlantConfig", "FreeFloatingPlant", "DEFAULT_Q0", "OUTPUT_NAMES", "output_sizes"]
 
 #: Default initial joint angles of the SSRMS-type arm, rad: (0, 30, 30, -60, 30, 30, 0) deg.
 DEFAULT_Q0 = tuple(math.radians(a) for a in (0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0))
@@ -25,6 +25,14 @@ DEFAULT_Q0 = tuple(math.radians(a) for a in (0.0, 30.0, 30.0, -60.0, 30.0, 30.0,
 #: Output names and order of :meth:`FreeFloatingPlant.outputs` (the plant FMU's outputs).
 OUTPUT_NAMES = ("q", "qd", "base_pos", "base_vel", "base_quat", "base_omega", "base_att_err",
                 "eef_pos", "tau_applied", "momentum_lin", "momentum_ang")
+
+
+
+def output_sizes(n):
+    """Length of each output of :data:`OUTPUT_NAMES` for an n-joint arm (the layout of
+    :meth:`FreeFloatingPlant.outputs_vector`), as a tuple of ints."""
+    return (n, n, 3, 3, 4, 3, 3, 3, n, 3, 3)
+
 
 _JOINT_FIELDS = ("free_swinging", "failure_time", "passive_damping", "dist_amplitude",
                  "dist_frequency", "dist_phase", "dist_bias", "q0", "qd0")
@@ -227,6 +235,7 @@ class FreeFloatingPlant:
         self._eef_site = sid if sid >= 0 else None
         self._eef_body = model.nbody - 1
         self._last_h, self._last_n = None, 0
+        self._init_output_layout()
         self._state_spec = int(mujoco.mjtState.mjSTATE_INTEGRATION)
         self._state_size = mujoco.mj_stateSize(model, self._state_spec)
         self.reset()
@@ -255,6 +264,7 @@ class FreeFloatingPlant:
         self._quat0c = tuple((self._quat0 * np.array([1.0, -1.0, -1.0, -1.0])).tolist())
         self._kinematics()
         self._com0 = d.subtree_com[1].copy()
+        self._com0_l = tuple(self._com0.tolist())
         self._total_mass = float(m.body_subtreemass[1])
         self._update_failed(0)
         # tau_applied before any step: what zero command would apply at t = 0
@@ -397,6 +407,26 @@ class FreeFloatingPlant:
             raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * hs} s")
 
     # ------------------------------------------------------------------ outputs
+    def _init_output_layout(self):
+        """Persistent views of every output source, in :data:`OUTPUT_NAMES` order, so that one
+        ``np.concatenate`` fills the output vector; the computed outputs (normalised quaternion,
+        attitude error, momenta) live in ``self._derived`` (13 values)."""
+        d = self.data
+        self._derived = np.zeros(13)        # base_quat (4), base_att_err (3), P (3), L (3)
+        dv = self._derived
+        eef = d.site_xpos[self._eef_site] if self._eef_site is not None else d.xpos[self._eef_body]
+        self._out_parts = (self._qpos_arm, self._qvel_arm, d.qpos[0:3], d.qvel[0:3], dv[0:4],
+                           d.qvel[3:6], dv[4:7], eef, self._qfrc_arm, dv[7:10], dv[10:13])
+        self._quat_view = d.qpos[3:7]
+        self._sub_com = d.subtree_com[1]
+        self._sub_linvel = d.subtree_linvel[1]
+        self._sub_angmom = d.subtree_angmom[1]
+        sizes = output_sizes(self.n)
+        self.n_outputs = sum(sizes)
+        starts = np.concatenate([[0], np.cumsum(sizes)]).tolist()
+        #: output name -> slice of :meth:`outputs_vector`
+        self.output_slices = {name: slice(a, b) for name, a, b in zip(OUTPUT_NAMES, starts, starts[1:])}
+
     def _kinematics(self):
         m, d = self.model, self.data
         mujoco.mj_kinematics(m, d)
@@ -404,15 +434,20 @@ class FreeFloatingPlant:
         mujoco.mj_comVel(m, d)
         mujoco.mj_subtreeVel(m, d)
 
-    def _momentum(self):
-        d = self.data
+    def _momentum_floats(self):
+        """(px, py, pz, Lx, Ly, Lz) as Python floats (kinematics must be current)."""
         M = self._total_mass
-        vx, vy, vz = d.subtree_linvel[1]
+        vx, vy, vz = self._sub_linvel.tolist()
         px, py, pz = M * vx, M * vy, M * vz
-        cx, cy, cz = d.subtree_com[1] - self._com0
-        lx, ly, lz = d.subtree_angmom[1]
-        return (np.array([px, py, pz]),
-                np.array([lx + cy * pz - cz * py, ly + cz * px - cx * pz, lz + cx * py - cy * px]))
+        cx, cy, cz = self._sub_com.tolist()
+        ox, oy, oz = self._com0_l
+        cx, cy, cz = cx - ox, cy - oy, cz - oz
+        lx, ly, lz = self._sub_angmom.tolist()
+        return px, py, pz, lx + cy * pz - cz * py, ly + cz * px - cx * pz, lz + cx * py - cy * px
+
+    def _momentum(self):
+        v = self._momentum_floats()
+        return np.array(v[:3]), np.array(v[3:])
 
     def momentum(self):
         """Total linear (kg·m/s) and angular (kg·m²/s, about the initial system COM) momentum,
@@ -429,6 +464,33 @@ class FreeFloatingPlant:
             self._outputs_valid = True
         return self.data.subtree_com[1].copy()
 
+    def outputs_vector(self, out=None):
+        """Plant outputs at the current time as one vector (the FMU's output block).
+
+        Parameters
+        ----------
+        out : ndarray, shape (n_outputs,), optional
+            Contiguous float64 buffer to fill (e.g. a slice of an FMU's variable array);
+            default a new array.
+
+        Returns
+        -------
+        ndarray, shape (n_outputs,)
+            ``out``: the outputs of :meth:`outputs` concatenated in :data:`OUTPUT_NAMES` order
+            (``output_slices`` maps a name to its slice); the same values bit for bit.
+        """
+        if not self._outputs_valid:
+            self._kinematics()
+            self._outputs_valid = True
+        w, x, y, z = self._quat_view.tolist()
+        inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w * inv, x * inv, y * inv, z * inv
+        self._derived[:] = (w, x, y, z, *_rel_rotvec(self._quat0c, w, x, y, z),
+                            *self._momentum_floats())
+        if out is None:
+            out = np.empty(self.n_outputs)
+        return np.concatenate(self._out_parts, out=out)
+
     def outputs(self):
         """Plant outputs at the current time (architecture.md §3), as a dict of fresh arrays.
 
@@ -440,34 +502,15 @@ class FreeFloatingPlant:
             rad/s in the base frame, ``base_att_err`` (3,) rad (rotation vector of q_b0⁻¹ ⊗ q_b),
             ``eef_pos`` (3,) m, ``tau_applied`` (n,) N·m (torque of the last internal step),
             ``momentum_lin`` (3,) kg·m/s, ``momentum_ang`` (3,) kg·m²/s (about the initial
-            system COM), inertial frame.
+            system COM), inertial frame. (Views of one new :meth:`outputs_vector`.)
         """
-        d = self.data
-        if not self._outputs_valid:
-            self._kinematics()
-            self._outputs_valid = True
-        w, x, y, z = d.qpos[3:7].tolist()
-        inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-        w, x, y, z = w * inv, x * inv, y * inv, z * inv
-        P, L = self._momentum()
-        eef = d.site_xpos[self._eef_site] if self._eef_site is not None else d.xpos[self._eef_body]
-        return {
-            "q": self._qpos_arm.copy(),
-            "qd": self._qvel_arm.copy(),
-            "base_pos": d.qpos[0:3].copy(),
-            "base_vel": d.qvel[0:3].copy(),
-            "base_quat": np.array([w, x, y, z]),
-            "base_omega": d.qvel[3:6].copy(),
-            "base_att_err": _rel_rotvec(self._quat0c, w, x, y, z),
-            "eef_pos": eef.copy(),
-            "tau_applied": self._qfrc_arm.copy(),
-            "momentum_lin": P,
-            "momentum_ang": L,
-        }
+        v = self.outputs_vector()
+        return {name: v[sl] for name, sl in self.output_slices.items()}
 
 
 def _rel_rotvec(q0c, w, x, y, z):
-    """Rotation vector of conj(q0) ⊗ q (scalar math; same formulas as attitude.attitude_error)."""
+    """Rotation vector of conj(q0) ⊗ q as three floats (scalar math; same formulas as
+    attitude.attitude_error)."""
     aw, ax, ay, az = q0c
     rw = aw * w - ax * x - ay * y - az * z
     rx = aw * x + w * ax + (ay * z - az * y)
@@ -480,4 +523,4 @@ def _rel_rotvec(q0c, w, x, y, z):
         scale = 2.0 / rw if rw != 0.0 else 2.0
     else:
         scale = 2.0 * math.atan2(s, rw) / s
-    return np.array([rx * scale, ry * scale, rz * scale])
+    return rx * scale, ry * scale, rz * scale
