@@ -237,6 +237,13 @@ class FreeFloatingManipulator(Fmi2Slave):
         self._in_block = slice(self._slices["tau"].start, self._slices["tau_ext"].stop)
         assert sum(self._slices[n].stop - self._slices[n].start for n in _OUTPUT_NAMES) \
             == self._out_block.stop - self._out_block.start
+        # persistent views of the hot blocks (the plant reads its inputs from and writes its
+        # outputs into the variable array directly)
+        self._real_in = self._real[self._in_block]
+        self._real_tau = self._real[self._slices["tau"]]
+        self._real_tau_ext = self._real[self._slices["tau_ext"]]
+        self._real_out = self._real[self._out_block]
+        self._h_valid = None           # (h, number of internal steps) of the last valid step size
         self._idx_cache = {}
         self._plant = None
         self._failed = None        # reason string once the instance is unusable
@@ -268,7 +275,8 @@ class FreeFloatingManipulator(Fmi2Slave):
     # Every FMI callback below is exception-safe: with pythonfmu 0.7.0 a Python exception
     # becomes fmi2Fatal, after which fmi2FreeInstance double-frees Python objects (a host crash).
     def _index(self, vrs):
-        """Validated index array of a list of Real value references (cached per list)."""
+        """Validated index of a list of Real value references (cached per list): a slice when
+        the references are consecutive (a master reading a block), else an index array."""
         key = tuple(vrs)
         idx = self._idx_cache.get(key)
         if idx is None:
@@ -276,6 +284,8 @@ class FreeFloatingManipulator(Fmi2Slave):
             if not (idx.size and idx.min() >= 0 and idx.max() < self._is_real.size
                     and self._is_real[idx].all()):
                 return None
+            if idx.size > 1 and np.all(np.diff(idx) == 1):
+                idx = slice(int(idx[0]), int(idx[-1]) + 1)
             if len(self._idx_cache) < 64:
                 self._idx_cache[key] = idx
         return idx
@@ -364,6 +374,7 @@ class FreeFloatingManipulator(Fmi2Slave):
                     f"{N_BODIES} bodies (rebuild the FMU for that model)")
             self._plant = FreeFloatingPlant(cfg)
             self._step = float(cfg.step_size)
+            self._h_valid = None
             self._publish()
             self._failed = None
         except Exception as exc:  # noqa: BLE001 - the reason is logged; never raised (see top)
@@ -402,11 +413,9 @@ class FreeFloatingManipulator(Fmi2Slave):
         return None
 
     def _publish(self) -> bool:
-        """Copy the plant outputs into the output variables; False if any is not finite."""
-        out = self._plant.outputs()
-        v = np.concatenate([out[name] for name in _OUTPUT_NAMES], axis=None)
-        self._real[self._out_block] = v          # the outputs are one contiguous block of vrs
-        return bool(np.isfinite(v).all())
+        """Write the plant outputs into the output variables (one contiguous block of vrs, in
+        the plant's OUTPUT_NAMES order); False if any is not finite."""
+        return _all_finite(self._plant.outputs_vector(self._real_out))
 
     def do_step(self, current_time, step_size):
         try:
@@ -420,20 +429,25 @@ class FreeFloatingManipulator(Fmi2Slave):
         if self._plant is None or self._failed:
             return self._discard(t, self._failed or "the FMU is not initialised "
                                  "(exitInitializationMode did not succeed)")
-        tau, tau_ext = self._vec("tau"), self._vec("tau_ext")
-        if not np.isfinite(self._real[self._in_block]).all():
+        if not _all_finite(self._real_in):
             bad = [r["name"] for r in self._vars if r["base"] in ("tau", "tau_ext")
                    and not math.isfinite(self._real[r["vr"]])]
             return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
-        nsub = int(round(h / self._step))
-        if nsub < 1 or abs(nsub * self._step - h) > 1e-9 * max(h, self._step):
-            return self._discard(t, f"communication step {h!r} s is not a whole number of "
-                                 f"step_size = {self._step!r} s; the step was not taken")
+        hv = self._h_valid
+        if hv is not None and hv[0] == h:
+            nsub = hv[1]
+        else:
+            nsub = int(round(h / self._step))
+            if nsub < 1 or abs(nsub * self._step - h) > 1e-9 * max(h, self._step):
+                return self._discard(t, f"communication step {h!r} s is not a whole number of "
+                                     f"step_size = {self._step!r} s; the step was not taken")
+            self._h_valid = (h, nsub)
         t_plant = self._t_start + self._plant.t
         if abs(t - t_plant) > 1e-6 * self._step + 1e-12 * abs(t):
             return self._discard(t, f"communication point t={t!r} s does not match the plant "
                                  f"time {t_plant!r} s; the step was not taken")
-        self._plant.do_step(tau.copy(), nsub * self._step, tau_ext=tau_ext.copy())
+        # the plant copies the torques at once (no aliasing with the variable array)
+        self._plant.do_step(self._real_tau, nsub * self._step, tau_ext=self._real_tau_ext)
         if not self._publish():
             self._failed = (f"non-finite plant state after the step from t={t!r} s "
                             "(numerical blow-up); the instance is unusable")
@@ -474,6 +488,12 @@ class FreeFloatingManipulator(Fmi2Slave):
 
 
 # ----------------------------------------------------------------------------- helpers
+def _all_finite(v) -> bool:
+    """True if every element of the float vector v is finite. ``v.dot(v)`` is finite unless an
+    element is NaN/inf (or squares overflow): only then the elementwise test decides."""
+    return math.isfinite(v.dot(v)) or bool(np.isfinite(v).all())
+
+
 def _range_problem(rows, real, other) -> str | None:
     """First parameter outside its declared range (or of the wrong kind), as one line."""
     for r in rows:
