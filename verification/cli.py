@@ -26,16 +26,6 @@ _COMMANDS = {
 }
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return v
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="freeswing",
@@ -57,23 +47,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="out/compare", help="output directory (default: out/compare)")
     c.add_argument("--quick", action="store_true", help="headline runs only, no K_n sweep")
 
-    v = sub.add_parser("verify", help="the main job: every requirement, its campaigns, the report")
-    v.add_argument("--quick", action="store_true", help="reduced campaign (about a minute on 2 cores)")
-    v.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: CPU count)")
-    v.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT (extra 'cluster')")
-    v.add_argument("--requirements", default=None, help="requirements directory (default: the project's requirements/)")
-    v.add_argument("--out", default="out/verify", help="report directory (default: out/verify)")
-    v.add_argument("--seed", type=int, default=0, help="campaign seed (default: 0)")
-    v.add_argument("--strict", action="store_true", help="exit 1 when a requirement FAILs")
-
-    f = sub.add_parser("falsify", help="worst-case search for one requirement")
-    f.add_argument("req_id", metavar="REQ-ID", help="requirement uid, e.g. CTL-CONV-001")
-    f.add_argument("--budget", type=_positive_int, default=40, help="simulation budget (default: 40)")
-    f.add_argument("--seed", type=int, default=0, help="search seed (default: 0)")
-    f.add_argument("--requirements", default=None, help="requirements directory")
-    f.add_argument("--out", default="out/falsify", help="evidence directory (default: out/falsify)")
-    f.add_argument("--workers", type=_positive_int, default=None, help="local worker processes")
-    f.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    # verify and falsify declare their own options (one declaration, also used by `python -m`)
+    from . import falsify, verify
+    verify.add_arguments(sub.add_parser(
+        "verify", help="the main job: every requirement, its campaigns, the report"))
+    falsify.add_arguments(sub.add_parser(
+        "falsify", help="worst-case search for one requirement and its critical disturbance scale"))
     return p
 
 

@@ -677,13 +677,13 @@ def write_falsification(res: FalsifyResult, out_dir, *, requirements_dir=None, f
 # =============================================================================== CLI
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The falsify options (the same as ``verification.cli`` declares)."""
-    p.add_argument("req_id", metavar="REQ-ID")
-    p.add_argument("--budget", type=int, default=40)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--requirements", default=None)
-    p.add_argument("--out", default="out/falsify")
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--scheduler", default=None)
+    p.add_argument("req_id", metavar="REQ-ID", help="requirement uid, e.g. CTL-CONV-001")
+    p.add_argument("--budget", type=int, default=40, help="simulation budget (default: 40)")
+    p.add_argument("--seed", type=int, default=0, help="search seed (default: 0)")
+    p.add_argument("--requirements", default=None, help="requirements directory (default: the project's requirements/)")
+    p.add_argument("--out", default="out/falsify", help="evidence directory (default: out/falsify)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT (extra 'cluster')")
     return p
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import math
 import re
+import sys
 from dataclasses import dataclass, field
 from decimal import Decimal, InvalidOperation
 from fractions import Fraction
@@ -101,8 +102,22 @@ class _QuietRtamt(logging.Filter):
 _quiet = _QuietRtamt()
 
 
-def _new_spec(text: str, variables, sample_ns: int):
+def _import_rtamt():
+    """Import rtamt; on Python >= 3.13 first provide the ``typing.io`` alias its parsers import.
+
+    rtamt 0.4.10's ANTLR parsers do ``from typing.io import TextIO``; ``typing.io`` was deprecated
+    in 3.8 and removed in 3.13. The alias maps it onto ``typing.TextIO`` (the same class).
+    """
+    import types
+    import typing
+    if "typing.io" not in sys.modules and not hasattr(typing, "io"):
+        sys.modules["typing.io"] = types.SimpleNamespace(TextIO=typing.TextIO)
     import rtamt
+    return rtamt
+
+
+def _new_spec(text: str, variables, sample_ns: int):
+    rtamt = _import_rtamt()
     spec = rtamt.StlDiscreteTimeSpecification()
     for v in sorted(variables):
         spec.declare_var(v, "float")
@@ -135,7 +150,7 @@ def parse_formula(text: str, variables=()):
     CriterionError
         Field ``formula``: a syntax error, an undeclared variable, an unsupported operator.
     """
-    import rtamt
+    rtamt = _import_rtamt()
     try:
         spec = _new_spec(text, variables, 10 ** 9)
     except rtamt.RTAMTException as exc:
