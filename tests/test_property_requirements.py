@@ -129,6 +129,11 @@ def test_property_cosim_reproduces_inprocess(cosim, point, pair):
 @pytest.mark.slow
 @settings(max_examples=budget(1))
 @given(point=envelope("CTL-CONV-001"), pair=pairs("CTL-CONV-001"))
+# CTL-CONV-001: falsify worst case (seed 0, budget 40; robustness -5.92 deg), also pinned in the requirement
+@example(point={"dist_amplitude_Nm": 7.291009615277549, "dist_frequency_Hz": 0.05, "dist_phase_rad": 2.4118016391398385,
+                "link_inertia_pct": 14.719929639446917, "link_mass_pct": 16.759142743163395},
+         pair=(2, "AFTSMC")).xfail(raises=AssertionError, reason="CTL-CONV-001 counterexample: task 2 AFTSMC "
+                                   "eta = 0.3 does not settle under a slow 7.3 N.m disturbance")
 def test_property_passive_joints_converge(cosim, point, pair):
     r = check(REQS["CTL-CONV-001"], point, pair, cosim)
     assert r.time_margin_s is not None and r.time_margin_s > 0
