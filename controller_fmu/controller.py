@@ -707,6 +707,25 @@ class SwingFailureController:
             "damping": self._lambda,
         }
 
+    def outputs_list(self, slots=None) -> list:
+        """The signals of :meth:`outputs` as one flat list of floats (an FMU's output block).
+
+        Parameters
+        ----------
+        slots : int, optional
+            Length of each per-channel block (>= m; the missing channels are 0.0); default m.
+
+        Returns
+        -------
+        list of float
+            ``tau`` (n), then ``s``, ``sd``, ``d_hat``, ``e``, ``e_dot`` (``slots`` each), then
+            ``saturated``, ``sigma_min``, ``damping``: the values of :meth:`outputs`.
+        """
+        pad = [] if slots is None or slots <= self.m else [0.0] * (slots - self.m)
+        return (self._tau.tolist() + self._s + pad + self._sd + pad + self._d_hat + pad
+                + self._e + pad + self._ed + pad
+                + [float(self._saturated), self._sigma_min, self._lambda])
+
     @property
     def commanded_acceleration(self) -> np.ndarray:
         """``y_dd_cmd`` (m,) of the last step (units of y per s^2), a copy."""

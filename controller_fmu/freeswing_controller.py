@@ -265,6 +265,18 @@ class SwingFailureController_FMU(Fmi2Slave):
             self._register(row)
         self._slices = {k: slice(a, b) for k, (a, b) in slices.items()}
         self._in_block = slice(self._slices["q"].start, self._slices["base_vel"].stop)
+        # persistent views of the hot blocks: the inputs (q, qd, base_quat, base_omega,
+        # base_vel), the tunable target and the outputs tau .. damping (one block of vrs; the
+        # Integer saturated inside it has an unused slot in the Real array)
+        n = N_JOINTS
+        x = self._real[self._in_block]
+        self._real_in = x
+        self._meas = (x[:n], x[n:2 * n], x[2 * n:2 * n + 4], x[2 * n + 4:2 * n + 7], x[2 * n + 7:])
+        self._real_target = self._real[self._slices["target"]]
+        self._out_block = slice(self._slices["tau"].start, self._slices["damping"].stop)
+        self._real_out = self._real[self._out_block]
+        self._sat_vr = self._slices["saturated"].start
+        assert self._sat_vr - self._out_block.start == N_JOINTS + 5 * J_MAX
         self._idx_cache = {}
         self._ctrl = None
         self._failed = None
@@ -296,7 +308,8 @@ class SwingFailureController_FMU(Fmi2Slave):
     # Every FMI callback below is exception-safe: with pythonfmu 0.7.0 a Python exception
     # becomes fmi2Fatal, after which fmi2FreeInstance double-frees Python objects (a host crash).
     def _index(self, vrs):
-        """Validated index array of a list of Real value references (cached per list)."""
+        """Validated index of a list of Real value references (cached per list): a slice when
+        the references are consecutive (a master reading a block), else an index array."""
         key = tuple(vrs)
         idx = self._idx_cache.get(key)
         if idx is None:
@@ -304,6 +317,8 @@ class SwingFailureController_FMU(Fmi2Slave):
             if not (idx.size and idx.min() >= 0 and idx.max() < self._is_real.size
                     and self._is_real[idx].all()):
                 return None
+            if idx.size > 1 and np.all(np.diff(idx) == 1):
+                idx = slice(int(idx[0]), int(idx[-1]) + 1)
             if len(self._idx_cache) < 64:
                 self._idx_cache[key] = idx
         return idx
@@ -383,7 +398,7 @@ class SwingFailureController_FMU(Fmi2Slave):
                 raise ValueError(f"model_file has {self._ctrl.n} joints; this FMU was built for "
                                  f"{N_JOINTS} (rebuild the FMU for that model)")
             self._h = cfg.control_step
-            self._target_applied = self._vec("target").copy()
+            self._target_applied = self._vec("target").tolist()
             self._failed = None
         except Exception as exc:  # noqa: BLE001 - the reason is logged; never raised (see top)
             self._ctrl = None
@@ -446,34 +461,24 @@ class SwingFailureController_FMU(Fmi2Slave):
         if abs(h - self._h) > 1e-9 * self._h:
             return self._discard(t, f"communication step {h!r} s differs from control_step = "
                                  f"{self._h!r} s (a sampled controller); the step was not taken")
-        vec = self._vec
-        x = self._real[self._in_block].copy()        # q, qd, base_quat, base_omega, base_vel
-        n = N_JOINTS
-        q, qd, qb, om, vb = x[:n], x[n:2 * n], x[2 * n:2 * n + 4], x[2 * n + 4:2 * n + 7], x[2 * n + 7:]
-        if not np.isfinite(x).all():
+        if not _all_finite(self._real_in):
             bad = [r["name"] for r in self._vars if r["causality"] == "input"
                    and not math.isfinite(self._real[r["vr"]])]
             return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
-        target = vec("target")
-        if not np.array_equal(target, self._target_applied):
-            if not np.isfinite(target).all():
+        target = self._real_target.tolist()
+        if target != self._target_applied:       # (a NaN never compares equal)
+            if not all(math.isfinite(v) for v in target):
                 return self._discard(t, "non-finite target; the step was not taken")
-            ctrl.set_target(target.copy())
-            self._target_applied = target.copy()
-        tau = ctrl.step(t, q, qd, qb, om, vb)
-        if not np.isfinite(tau).all():
+            ctrl.set_target(np.array(target))
+            self._target_applied = target
+        # the controller copies the measurements into its own buffer at once
+        tau = ctrl.step(t, *self._meas)
+        if not _all_finite(tau):
             self._failed = f"non-finite torque computed at t={t!r} s; the instance is unusable"
             return self._discard(t, self._failed)
-        u = ctrl.outputs()
-        m = min(ctrl.m, J_MAX)
-        real = self._real
-        real[self._slices["tau"]] = tau
-        for name in ("s", "sd", "d_hat", "e", "e_dot"):
-            sl = self._slices[name]
-            real[sl.start:sl.start + m] = u[name][:m]
-        real[self._slices["sigma_min"]] = u["sigma_min"]
-        real[self._slices["damping"]] = u["damping"]
-        self._other[self._slices["saturated"].start] = int(u["saturated"])
+        vals = ctrl.outputs_list(J_MAX)          # tau .. damping, the layout of the block
+        self._real_out[:] = vals
+        self._other[self._sat_vr] = int(vals[self._sat_vr - self._out_block.start])
         return True
 
     def _discard(self, t: float, reason: str) -> bool:
@@ -485,6 +490,12 @@ class SwingFailureController_FMU(Fmi2Slave):
 
 
 # ----------------------------------------------------------------------------- helpers
+def _all_finite(v) -> bool:
+    """True if every element of the float vector v is finite. ``v.dot(v)`` is finite unless an
+    element is NaN/inf (or squares overflow): only then the elementwise test decides."""
+    return math.isfinite(v.dot(v)) or bool(np.isfinite(v).all())
+
+
 def _range_problem(rows, real, other) -> str | None:
     """First parameter outside its declared range (or of the wrong kind), as one line."""
     for r in rows:
