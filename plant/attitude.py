@@ -64,7 +64,8 @@ def quat_to_rotvec(q):
     # angle/s -> 2/w for small s (series 2/w * (1 - s^2/(3 w^2)) is exact to rounding below 1e-8)
     small = s < 1e-8
     safe_s = np.where(small, 1.0, s)
-    scale = np.where(small, 2.0 / np.where(w == 0, 1.0, w), angle / safe_s)
+    with np.errstate(over="ignore"):  # 2/w of the branch np.where discards may overflow (w ~ 0 at 180 deg)
+        scale = np.where(small, 2.0 / np.where(w == 0, 1.0, w), angle / safe_s)
     return v * scale[..., None]
 
 
