@@ -381,13 +381,15 @@ class SwingFailureController:
         self._i_qd = 4 + n + 6
         self._i_w = 4 + n + 3
         self._passive_list = part.passive.tolist()
+        self._n_p = n_p
+        self._y_idx = [self._i_q + i for i in self._passive_list]     # passive q, qd in the buffer
+        self._yd_idx = [self._i_qd + i for i in self._passive_list]
         self._active_list = part.active.tolist()
         self._qd_a_idx = self._i_qd + part.active       # indices of qd_A in the buffer
         self._q_a_idx = self._i_q + part.active
         self._A = np.empty((m, n_a))
         self._bvec = np.empty(m)
         self._AAt = np.empty((m, m))
-        self._ydd_arr = np.empty(m)
         self._r_m = np.empty(m)
         self._z = np.empty(n_a)
         # w = [nu_dot_u ; theta_dd_A]: tau_A = [M_au M_aa] w + c_a in one product
@@ -402,7 +404,6 @@ class SwingFailureController:
         self._G = np.empty((3, 3))
         self._h = np.empty(3)
         self._unit = np.array([1.0, 0.0, 0.0, 0.0])
-        self._qb = np.empty(4)
         self._diag = np.arange(m) * (m + 1)
         self._ydd_ref0 = [0.0] * m
         self._zero_m = [0.0] * m
@@ -459,7 +460,8 @@ class SwingFailureController:
 
     # ------------------------------------------------------------------ step
     def _read(self, t, q, qd, base_quat, base_omega, base_vel):
-        """Copy the measurement into the MuJoCo-ordered buffer, check it, normalise the quaternion."""
+        """Copy the measurement into the MuJoCo-ordered buffer, check it, normalise the quaternion;
+        returns the buffer as a list of floats."""
         n = self.n
         buf = self._meas
         try:
@@ -480,13 +482,16 @@ class SwingFailureController:
                                  ("base_omega", i + 3, i + 6), ("base_vel", i, i + 3)):
                 if not np.isfinite(buf[lo:hi]).all():
                     raise ControllerError(f"measurement {name} has a non-finite value")
-        w0, x0, y0, z0 = buf[0], buf[1], buf[2], buf[3]
+        vals = buf.tolist()
+        w0, x0, y0, z0 = vals[0], vals[1], vals[2], vals[3]
         nrm = math.sqrt(w0 * w0 + x0 * x0 + y0 * y0 + z0 * z0)
         if not nrm > 1e-12:
             raise ControllerError("measurement base_quat has zero norm")
         if nrm != 1.0:
-            buf[:4] *= 1.0 / nrm
-        self._qb[:] = buf[:4]
+            inv = 1.0 / nrm
+            vals[0:4] = w0 * inv, x0 * inv, y0 * inv, z0 * inv
+            buf[:4] = vals[0:4]
+        return vals
 
     def step(self, t, q, qd, base_quat, base_omega, base_vel, advance=True):
         """One control step.
@@ -530,20 +535,17 @@ class SwingFailureController:
             t = float(t)
         except (TypeError, ValueError):
             raise ControllerError(f"measurement t must be a number (got {t!r})") from None
-        self._read(t, q, qd, base_quat, base_omega, base_vel)
+        vals = self._read(t, q, qd, base_quat, base_omega, base_vel)
         cfg = self.config
         buf = self._meas
-        vals = buf.tolist()
-        n, m = self.n, self.m
-        i_q, i_qd = self._i_q, self._i_qd
-        pl = self._passive_list
-        n_p = len(pl)
+        m = self.m
+        n_p = self._n_p
         if not self._started:
             self._started = True
             self._t0 = t
-            self._q_b0 = self._qb.copy()
-            self._q_b0_l = self._q_b0.tolist()
-            self._y0_p = [vals[i_q + i] for i in pl]
+            self._q_b0 = buf[:4].copy()
+            self._q_b0_l = vals[0:4]
+            self._y0_p = [vals[i] for i in self._y_idx]
             self._q_a0 = buf[self._q_a_idx]
             if self._target_p is None:
                 self._target_p = list(self._y0_p)
@@ -559,8 +561,8 @@ class SwingFailureController:
         A, bvec = self._A, self._bvec
         A[:n_p] = Jc[6:6 + n_p]
         bvec[:n_p] = gc[6:6 + n_p]
-        y = [vals[i_q + i] for i in pl]
-        ydot = [vals[i_qd + i] for i in pl]
+        y = [vals[i] for i in self._y_idx]
+        ydot = [vals[i] for i in self._yd_idx]
         if self.task == 2:
             iw = self._i_w
             ya, yda, Gl, hl = _attitude_lists(self._q_b0_l, vals[0:4], vals[iw:iw + 3])
@@ -642,10 +644,7 @@ class SwingFailureController:
         self._sigma_min = sig = math.sqrt(lam_min)
         rr = self._r_m
         np.dot(A, z, out=rr)
-        ydd_arr = self._ydd_arr
-        ydd_arr[:] = cmd
-        np.subtract(ydd_arr, rr, out=rr)
-        rr -= bvec
+        rr[:] = [(c - az) - bj for c, az, bj in zip(cmd, rr.tolist(), bvec.tolist())]
         lam2 = 0.0
         if sig < cfg.sigma_0:
             lam2 = self._lam2_max * (1.0 - lam_min / self._sig0_2)
