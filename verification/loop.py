@@ -8,6 +8,8 @@ must reproduce to 1e-9 rad, and the fast path for studies (``freeswing compare``
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import FreeswingInputError
@@ -54,7 +56,10 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
     scenario : Scenario
         The run; ``duration`` and ``comm_step`` fix the grid (``n_steps + 1`` samples).
     pair : (plant, controller), optional
-        Pre-built objects (e.g. to time the loop without construction).
+        Pre-built objects (e.g. to time the loop without construction). Any objects with the
+        ``outputs()``/``do_step`` and ``step``/``outputs()`` methods work (e.g. a recording
+        wrapper); a ``FreeFloatingPlant`` with a ``SwingFailureController`` takes the fast path
+        (outputs written straight into the trace rows).
 
     Returns
     -------
@@ -63,6 +68,59 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
         the trace then ends at the last good sample.
     """
     plant, ctrl = pair if pair is not None else build_pair(scenario)
+    if hasattr(plant, "outputs_vector") and hasattr(ctrl, "outputs_list"):
+        status, k_end, signals = _loop_fast(plant, ctrl, scenario)
+    else:
+        status, k_end, signals = _loop_generic(plant, ctrl, scenario)
+    meta = {
+        "scenario": scenario.to_dict(),
+        "passive_index": [int(i) for i in scenario.passive_index],
+        "target": [float(v) for v in scenario.target],
+        "status": status,
+        "runner": "inprocess",
+    }
+    times = np.arange(k_end) * scenario.comm_step
+    return Trace(times, signals, meta)
+
+
+def _loop_fast(plant, ctrl, scenario):
+    """The loop on preallocated trace rows: ``plant.outputs_vector`` fills the plant row, the
+    controller's ``outputs_list()`` (tau, s, sd, d_hat, e, e_dot, saturated, sigma_min,
+    damping) the controller row; the measurements are views of the plant row."""
+    h = scenario.comm_step
+    n_steps = scenario.n_steps
+    sl = plant.output_slices
+    rows = np.empty((n_steps + 1, plant.n_outputs))
+    n, m = ctrl.n, ctrl.m
+    crow = np.empty((n_steps + 1, n + 5 * m + 3))
+    c_sl = {"tau": slice(0, n)}
+    for j, name in enumerate(("s", "sd", "d_hat", "e")):
+        c_sl[name] = slice(n + j * m, n + (j + 1) * m)
+    c_sl["saturated"] = slice(n + 5 * m, n + 5 * m + 1)
+    meas = [sl[name] for name in ("q", "qd", "base_quat", "base_omega", "base_vel")]
+    outputs_vector, step, outputs_list, do_step = plant.outputs_vector, ctrl.step, ctrl.outputs_list, plant.do_step
+    isfinite = math.isfinite
+    status = "ok"
+    k_end = n_steps + 1
+    for k in range(n_steps + 1):
+        t = k * h
+        y = outputs_vector(rows[k])
+        # v.dot(v) is finite unless an element is not (or squares overflow: then test exactly)
+        if not isfinite(y.dot(y)) and not np.isfinite(y).all():
+            status = f"non-finite plant state at t={t:.6g} s"
+            k_end = k
+            break
+        tau = step(t, y[meas[0]], y[meas[1]], y[meas[2]], y[meas[3]], y[meas[4]])
+        crow[k] = outputs_list()
+        if k < n_steps:
+            do_step(tau, h)
+    signals = {name: rows[:k_end, sl[name]].copy() for name in PLANT_SIGNALS}
+    signals.update({name: crow[:k_end, c_sl[name]].copy() for name in CONTROLLER_SIGNALS})
+    return status, k_end, signals
+
+
+def _loop_generic(plant, ctrl, scenario):
+    """The loop on the dict APIs (``outputs()`` of both objects)."""
     h = scenario.comm_step
     n_steps = scenario.n_steps
     names = PLANT_SIGNALS + CONTROLLER_SIGNALS
@@ -86,13 +144,5 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
             buf[name][k] = u[name]
         if k < n_steps:
             plant.do_step(tau, h)
-    meta = {
-        "scenario": scenario.to_dict(),
-        "passive_index": [int(i) for i in scenario.passive_index],
-        "target": [float(v) for v in scenario.target],
-        "status": status,
-        "runner": "inprocess",
-    }
-    times = np.arange(k_end) * h
     signals = {name: arr[:k_end] for name, arr in (buf or {}).items()}
-    return Trace(times, signals, meta)
+    return status, k_end, signals
