@@ -388,7 +388,9 @@ class FreeFloatingPlant:
         np.add(self._torque_arg("tau_cmd", tau_cmd), self._dist.bias, out=base)
         if tau_ext is not None:
             base += self._torque_arg("tau_ext", tau_ext)
-        if not math.isfinite(base.sum()):
+        # screen with one dot product (finite unless an element is not, or squares overflow);
+        # the test that decides is the sum, as before
+        if not math.isfinite(base.dot(base)) and not math.isfinite(base.sum()):
             raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
         m, d, hs = self.model, self.data, self._h
         step = mujoco.mj_step
@@ -403,7 +405,8 @@ class FreeFloatingPlant:
         d.time = k * hs                  # time from the integer counter, not accumulated
         self._k = k
         self._outputs_valid = False
-        if not math.isfinite(self._qvel_all.sum()):      # qpos follows qvel: one check suffices
+        qv = self._qvel_all                              # qpos follows qvel: one check suffices
+        if not math.isfinite(qv.dot(qv)) and not math.isfinite(qv.sum()):
             raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * hs} s")
 
     # ------------------------------------------------------------------ outputs
