@@ -319,8 +319,9 @@ class SwingFailureController_FMU(Fmi2Slave):
                 return None
             if idx.size > 1 and np.all(np.diff(idx) == 1):
                 idx = slice(int(idx[0]), int(idx[-1]) + 1)
-            if len(self._idx_cache) < 64:
-                self._idx_cache[key] = idx
+            if len(self._idx_cache) >= 64:      # (e.g. many single-parameter sets)
+                self._idx_cache.clear()
+            self._idx_cache[key] = idx
         return idx
 
     def get_real(self, vrs):
