@@ -368,9 +368,13 @@ _STEP_SIG = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
 
 def _raw_function(inst: FmuInstance, name: str, argtypes: tuple):
     """The FMU's ``name`` as a bare ctypes function taking addresses as ints (no fmpy wrapper,
-    no argument conversion beyond ints and floats). Returns the fmi2Status as an int."""
+    no argument conversion beyond ints and floats). Returns the fmi2Status as an int.
+
+    The prototype keeps the GIL during the call (``PYFUNCTYPE``): a pythonfmu FMU takes it
+    right back (PyGILState_Ensure), so releasing it only costs a lock round trip per call; any
+    other FMU is still correct, it just cannot run in parallel with Python threads."""
     fn = inst.fmu._functions[name]
-    proto = ctypes.CFUNCTYPE(ctypes.c_int, *argtypes)
+    proto = ctypes.PYFUNCTYPE(ctypes.c_int, *argtypes)
     return proto(ctypes.cast(fn, ctypes.c_void_p).value)
 
 
