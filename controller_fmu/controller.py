@@ -386,6 +386,8 @@ class SwingFailureController:
         self._yd_idx = [self._i_qd + i for i in self._passive_list]
         self._active_list = part.active.tolist()
         self._qd_a_idx = self._i_qd + part.active       # indices of qd_A in the buffer
+        self._qd_a_list = self._qd_a_idx.tolist()
+        self._neg_K_n = -self.config.K_n
         self._q_a_idx = self._i_q + part.active
         self._A = np.empty((m, n_a))
         self._bvec = np.empty(m)
@@ -628,8 +630,8 @@ class SwingFailureController:
         #    theta_dd = z + A^T (A A^T + lambda^2 I)^-1 (y_dd_cmd - b - A z),  z = -K_n theta_dot_A
         #    (algebraically A+ (y_dd_cmd - b) + (I - A+ A) z)
         z = self._z
-        buf.take(self._qd_a_idx, out=z)
-        z *= -cfg.K_n
+        nk = self._neg_K_n
+        z[:] = [vals[i] * nk for i in self._qd_a_list]        # -K_n theta_dot_A
         if cfg.K_np > 0.0:
             buf.take(self._q_a_idx, out=self._tmp_a)
             self._tmp_a -= self._q_a0
@@ -661,8 +663,7 @@ class SwingFailureController:
         self._nud_u += gc
         tau_a = self._tau_a
         np.dot(self._Ma_row, self._w, out=tau_a)
-        tau_a += cp.ca
-        tl = tau_a.tolist()
+        tl = [a + c for a, c in zip(tau_a.tolist(), cp.ca.tolist())]     # + c_a
         nsat = 0
         tau = self._tau
         for i, ja in enumerate(self._active_list):

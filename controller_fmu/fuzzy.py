@@ -17,6 +17,8 @@ controlled variable, vectorised over the m controlled variables.
 
 from __future__ import annotations
 
+from operator import mul
+
 import numpy as np
 
 __all__ = ["CENTRES", "SIGMA", "N_SETS", "N_RULES", "SET_NAMES", "RULE_TABLE", "memberships",
@@ -98,6 +100,7 @@ class FuzzyEstimator:
         self.init = init
         self._tmax_col = self.theta_max[:, None]
         self._gdt = self.gamma * self.dt
+        self._gdt_l = self._gdt.tolist()
         m = self.m
         self.theta = np.zeros((m, N_RULES))
         self.xi = np.zeros((m, N_RULES))
@@ -112,6 +115,7 @@ class FuzzyEstimator:
         self._inv = np.concatenate([self.inv_s, self.inv_sd])
         self._inv_l = self._inv.tolist()
         self._mu = np.empty((2 * m, N_SETS))             # rows: mu(s_j) then mu(s_dot_j)
+        self._neg_k = np.full((2 * m, N_SETS), -_INV2S2)
         self._mu1 = self._mu[:m, :, None]
         self._mu2 = self._mu[m:, None, :]
         self._musum = np.empty(2 * m)
@@ -152,13 +156,11 @@ class FuzzyEstimator:
             The internal estimate array (overwritten by the next call: copy it to keep it)."""
         # normalise and clip on Python floats (m <= 6: cheaper than four numpy calls)
         x = self._x
-        inv = self._inv_l
-        vals = [*s, *sd]
-        x[:] = [(1.0 if v > 1.0 else (-1.0 if v < -1.0 else v)) for v in (a * b for a, b in zip(vals, inv))]
+        x[:] = [(1.0 if v > 1.0 else (-1.0 if v < -1.0 else v)) for v in map(mul, [*s, *sd], self._inv_l)]
         mu = self._mu
         np.subtract(self._x_col, CENTRES, out=mu)
         np.multiply(mu, mu, out=mu)
-        mu *= -_INV2S2
+        np.multiply(mu, self._neg_k, out=mu)             # * (-1 / (2 sigma^2))
         np.exp(mu, out=mu)
         np.dot(mu, self._ones, out=self._musum)
         mu /= self._musum_col                          # each row sums to 1
@@ -173,13 +175,13 @@ class FuzzyEstimator:
         The projection is exact; it is skipped while a running upper bound of ``max |theta_l|``
         per channel (previous bound + ``|dt gamma s|``, since ``0 <= xi_l <= 1``) stays below
         ``theta_max``, and the bound is refreshed whenever the clip runs."""
-        step = self._step
-        np.multiply(self._gdt, s, out=step)
+        g_l = [g * v for g, v in zip(self._gdt_l, s)]     # dt gamma s
+        self._step[:] = g_l
         np.multiply(self._step_col, self.xi, out=self._tmp)
         self.theta += self._tmp
         bound = self._bound
         clip = False
-        for j, g in enumerate(step.tolist()):
+        for j, g in enumerate(g_l):
             bound[j] += abs(g)
             if bound[j] > self._tmax_l[j]:
                 clip = True
