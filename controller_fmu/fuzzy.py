@@ -99,6 +99,7 @@ class FuzzyEstimator:
             raise ValueError("init must be 'zero' or 'prior'")
         self.init = init
         self._tmax_col = self.theta_max[:, None]
+        self._neg_tmax_col = -self._tmax_col
         self._gdt = self.gamma * self.dt
         self._gdt_l = self._gdt.tolist()
         m = self.m
@@ -141,6 +142,7 @@ class FuzzyEstimator:
         self.xi[...] = 0.0
         self.d_hat[...] = 0.0
         self._bound = np.abs(self.theta).max(axis=1).tolist()
+        self._nclip = 0
 
     def estimate(self, s, sd):
         """``d_hat = theta^T xi(s, s_dot)`` (m,); stores ``xi`` for :meth:`adapt`.
@@ -174,7 +176,11 @@ class FuzzyEstimator:
 
         The projection is exact; it is skipped while a running upper bound of ``max |theta_l|``
         per channel (previous bound + ``|dt gamma s|``, since ``0 <= xi_l <= 1``) stays below
-        ``theta_max``, and the bound is refreshed whenever the clip runs."""
+        ``theta_max``. After a clip the bound is ``min(bound, theta_max)`` (still an upper bound:
+        clipping never increases ``|theta_l|``) and every 32nd clip it is refreshed to the exact
+        maximum, so a saturated estimator clips every step without a reduction each time and an
+        unsaturated one gets a tight bound back. (A clip that changes nothing is a bitwise no-op:
+        the parameters do not depend on when the clip runs.)"""
         g_l = [g * v for g, v in zip(self._gdt_l, s)]     # dt gamma s
         self._step[:] = g_l
         np.multiply(self._step_col, self.xi, out=self._tmp)
@@ -187,5 +193,9 @@ class FuzzyEstimator:
                 clip = True
         if clip:
             np.minimum(self.theta, self._tmax_col, out=self.theta)
-            np.maximum(self.theta, -self._tmax_col, out=self.theta)
-            self._bound = np.abs(self.theta).max(axis=1).tolist()
+            np.maximum(self.theta, self._neg_tmax_col, out=self.theta)
+            self._nclip += 1
+            if self._nclip & 31:
+                self._bound = [b if b < t else t for b, t in zip(bound, self._tmax_l)]
+            else:
+                self._bound = np.abs(self.theta).max(axis=1).tolist()
