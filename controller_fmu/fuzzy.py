@@ -99,7 +99,9 @@ class FuzzyEstimator:
             raise ValueError("init must be 'zero' or 'prior'")
         self.init = init
         self._tmax_col = self.theta_max[:, None]
-        self._neg_tmax_col = -self._tmax_col
+        # full-shape bounds: the projection's minimum/maximum then run without broadcasting
+        self._tmax_full = np.repeat(self._tmax_col, N_RULES, axis=1)
+        self._neg_tmax_full = -self._tmax_full
         self._gdt = self.gamma * self.dt
         self._gdt_l = self._gdt.tolist()
         m = self.m
@@ -192,8 +194,8 @@ class FuzzyEstimator:
             if bound[j] > self._tmax_l[j]:
                 clip = True
         if clip:
-            np.minimum(self.theta, self._tmax_col, out=self.theta)
-            np.maximum(self.theta, self._neg_tmax_col, out=self.theta)
+            np.minimum(self.theta, self._tmax_full, out=self.theta)
+            np.maximum(self.theta, self._neg_tmax_full, out=self.theta)
             self._nclip += 1
             if self._nclip & 31:
                 self._bound = [b if b < t else t for b, t in zip(bound, self._tmax_l)]
