@@ -130,7 +130,7 @@ class Coupling:
 
     def compute(self):
         """J_c and g_c from the nominal model's current M and c."""
-        np.take(self.nominal._Mc, self._idx, out=self._perm)
+        self.nominal._Mc.take(self._idx, out=self._perm)      # (method: no Python wrapper)
         _, x, info = lapack.dposv(self.Muu, self._rhs)
         if info != 0:  # cannot happen for an SPD M; fall back to a general solve
             x = np.linalg.solve(self.Muu, self._rhs)

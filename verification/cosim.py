@@ -395,7 +395,7 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     Hot path (one macro step = 5 FMI exchange calls and 2 doSteps): the fmi2 functions are
     called as bare ctypes functions on precomputed value-reference arrays, and every value
     buffer is a row of the trace arrays themselves (addresses computed once), so nothing is
-    allocated or copied per step except the measurement gather (one ``np.take``).
+    allocated or copied per step except the measurement gather (one ``ndarray.take``).
     """
     h = float(sc.comm_step)
     N = sc.n_steps
@@ -455,7 +455,6 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
         if st:
             _on_status(C, "fmi2GetReal", st, 0)
     tau_prev = tau0.ctypes.data
-    take = np.take
     status = "ok"
     done = 0
     every = max(1, N // 100)
@@ -470,7 +469,7 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
         st = p_get(Pc, a_pvr, n_pout, prow)
         if st:
             _on_status(P, "fmi2GetReal", st, mk)
-        take(prows[k], meas_idx, out=inview)
+        prows[k].take(meas_idx, out=inview)      # (the method: np.take adds two Python frames)
         b = tic()
         mk = len(clogs)
         st = c_set(Cc, a_cin, n_in, in_addr)
