@@ -390,6 +390,7 @@ class SwingFailureController:
         self._neg_K_n = -self.config.K_n
         self._q_a_idx = self._i_q + part.active
         self._A = np.empty((m, n_a))
+        self._At = self._A.T
         self._bvec = np.empty(m)
         self._AAt = np.empty((m, m))
         self._r_m = np.empty(m)
@@ -570,8 +571,8 @@ class SwingFailureController:
             ya, yda, Gl, hl = _attitude_lists(self._q_b0_l, vals[0:4], vals[iw:iw + 3])
             G = self._G
             G[:] = Gl
-            np.dot(G, Jc[3:6], out=A[n_p:])
-            np.dot(G, gc[3:6], out=bvec[n_p:])
+            G.dot(Jc[3:6], out=A[n_p:])
+            G.dot(gc[3:6], out=bvec[n_p:])
             self._h[:] = hl
             bvec[n_p:] += self._h
             y += ya
@@ -638,14 +639,14 @@ class SwingFailureController:
             self._tmp_a *= cfg.K_np
             z -= self._tmp_a
         AAt = self._AAt
-        np.dot(A, A.T, out=AAt)
+        A.dot(self._At, out=AAt)        # (ndarray.dot: no dispatcher frame)
         ev = lapack.dsyevd(AAt, compute_v=0)[0]
         lam_min = float(ev[0])
         if lam_min < 0.0:
             lam_min = 0.0
         self._sigma_min = sig = math.sqrt(lam_min)
         rr = self._r_m
-        np.dot(A, z, out=rr)
+        A.dot(z, out=rr)
         rr[:] = [(c - az) - bj for c, az, bj in zip(cmd, rr.tolist(), bvec.tolist())]
         lam2 = 0.0
         if sig < cfg.sigma_0:
@@ -656,13 +657,13 @@ class SwingFailureController:
         if info != 0:   # exactly singular and undamped (lambda_max = 0): least squares
             x = np.linalg.lstsq(AAt, rr, rcond=None)[0]
         thdd = self._thdd
-        np.dot(A.T, x, out=thdd)
+        self._At.dot(x, out=thdd)
         thdd += z
         # 6. nu_dot_u = J_c theta_dd + g_c ; tau_A = [M_au M_aa][nu_dot_u; theta_dd] + c_a
-        np.dot(Jc, thdd, out=self._nud_u)
+        Jc.dot(thdd, out=self._nud_u)
         self._nud_u += gc
         tau_a = self._tau_a
-        np.dot(self._Ma_row, self._w, out=tau_a)
+        self._Ma_row.dot(self._w, out=tau_a)
         tl = [a + c for a, c in zip(tau_a.tolist(), cp.ca.tolist())]     # + c_a
         nsat = 0
         tau = self._tau

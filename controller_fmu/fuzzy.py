@@ -166,7 +166,7 @@ class FuzzyEstimator:
         np.multiply(mu, mu, out=mu)
         np.multiply(mu, self._neg_k, out=mu)             # * (-1 / (2 sigma^2))
         np.exp(mu, out=mu)
-        np.dot(mu, self._ones, out=self._musum)
+        mu.dot(self._ones, out=self._musum)
         mu /= self._musum_col                          # each row sums to 1
         np.multiply(self._mu1, self._mu2, out=self._xi3)  # product inference, normalised
         np.matmul(self._theta_row, self._xi_col, out=self._dh3)
