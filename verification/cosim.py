@@ -362,20 +362,19 @@ def run_cosim(scenario: Scenario, fmu_dir=None, *, scheme: str = "gauss-seidel",
     return trace
 
 
-_GET_SIG = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p)
-_STEP_SIG = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
-
-
-def _raw_function(inst: FmuInstance, name: str, argtypes: tuple):
-    """The FMU's ``name`` as a bare ctypes function taking addresses as ints (no fmpy wrapper,
-    no argument conversion beyond ints and floats). Returns the fmi2Status as an int.
+def _raw_function(inst: FmuInstance, name: str):
+    """The FMU's ``name`` as a bare ctypes function (no fmpy wrapper) returning the fmi2Status
+    as an int. It has no argtypes: the caller passes ctypes objects (``c_void_p`` addresses,
+    ``c_size_t``, ``c_double``, ``c_int``), built once where they are constant, so a call
+    converts nothing.
 
     The prototype keeps the GIL during the call (``PYFUNCTYPE``): a pythonfmu FMU takes it
     right back (PyGILState_Ensure), so releasing it only costs a lock round trip per call; any
     other FMU is still correct, it just cannot run in parallel with Python threads."""
     fn = inst.fmu._functions[name]
-    proto = ctypes.PYFUNCTYPE(ctypes.c_int, *argtypes)
-    return proto(ctypes.cast(fn, ctypes.c_void_p).value)
+    raw = ctypes.PYFUNCTYPE(ctypes.c_int)(ctypes.cast(fn, ctypes.c_void_p).value)
+    raw.argtypes = None
+    return raw
 
 
 def _on_status(inst: FmuInstance, what: str, status: int, mark: int) -> None:
@@ -440,18 +439,24 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     a_pvr, a_cvr, a_cin = ctypes.addressof(p_vr), ctypes.addressof(c_vr), ctypes.addressof(c_in.vr)
     a_satvr, a_ptau = ctypes.addressof(sat_vr), ctypes.addressof(p_tau_vr)
 
-    p_get = _raw_function(P, "fmi2GetReal", _GET_SIG)
-    p_set = _raw_function(P, "fmi2SetReal", _GET_SIG)
-    p_step = _raw_function(P, "fmi2DoStep", _STEP_SIG)
-    c_get = _raw_function(C, "fmi2GetReal", _GET_SIG)
-    c_set = _raw_function(C, "fmi2SetReal", _GET_SIG)
-    c_geti = _raw_function(C, "fmi2GetInteger", _GET_SIG)
-    c_step = _raw_function(C, "fmi2DoStep", _STEP_SIG)
-    Pc, Cc = P.c, C.c
+    p_get = _raw_function(P, "fmi2GetReal")
+    p_set = _raw_function(P, "fmi2SetReal")
+    p_step = _raw_function(P, "fmi2DoStep")
+    c_get = _raw_function(C, "fmi2GetReal")
+    c_set = _raw_function(C, "fmi2SetReal")
+    c_geti = _raw_function(C, "fmi2GetInteger")
+    c_step = _raw_function(C, "fmi2DoStep")
+    vp, sz = ctypes.c_void_p, ctypes.c_size_t
+    # constant arguments as ctypes objects, varying ones as mutable ctypes holders
+    Pc, Cc = vp(P.c), vp(C.c)
+    a_pvr, a_cvr, a_cin, a_satvr, a_ptau = vp(a_pvr), vp(a_cvr), vp(a_cin), vp(a_satvr), vp(a_ptau)
+    n_pout, n_cout, n_in, n_tau, one = sz(n_pout), sz(n_cout), sz(n_in), sz(n_tau), sz(1)
+    in_addr, h_c, true_c = vp(in_addr), ctypes.c_double(h), ctypes.c_int(1)
+    t_c, prow_c, crow_c, srow_c, tau_c = ctypes.c_double(), vp(), vp(), vp(), vp()
     plogs, clogs = P.logs, C.logs
     jacobi = scheme == "jacobi"
     if jacobi:
-        st = c_get(Cc, a_cvr, n_cout, tau0.ctypes.data)
+        st = c_get(Cc, a_cvr, n_cout, vp(tau0.ctypes.data))
         if st:
             _on_status(C, "fmi2GetReal", st, 0)
     tau_prev = tau0.ctypes.data
@@ -462,11 +467,14 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     t_get = t_set = t_ps = t_cs = 0.0
     for k in range(N + 1):
         t = k * h
-        prow = p_base + k * p_stride
+        t_c.value = t
+        prow_c.value = p_base + k * p_stride
         crow = c_base + k * c_stride
+        crow_c.value = crow
+        srow_c.value = s_base + k * s_stride
         a = tic()
         mk = len(plogs)
-        st = p_get(Pc, a_pvr, n_pout, prow)
+        st = p_get(Pc, a_pvr, n_pout, prow_c)
         if st:
             _on_status(P, "fmi2GetReal", st, mk)
         prows[k].take(meas_idx, out=inview)      # (the method: np.take adds two Python frames)
@@ -477,7 +485,7 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
             _on_status(C, "fmi2SetReal", st, mk)
         c = tic()
         mk = len(clogs)
-        st = c_step(Cc, t, h, 1)
+        st = c_step(Cc, t_c, h_c, true_c)
         if st:
             try:
                 _on_status(C, "fmi2DoStep", st, mk)
@@ -486,11 +494,11 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
                 break
         d = tic()
         mk = len(clogs)
-        st = c_get(Cc, a_cvr, n_cout, crow)
+        st = c_get(Cc, a_cvr, n_cout, crow_c)
         if st:
             _on_status(C, "fmi2GetReal", st, mk)
         mk = len(clogs)
-        st = c_geti(Cc, a_satvr, 1, s_base + k * s_stride)
+        st = c_geti(Cc, a_satvr, one, srow_c)
         if st:
             _on_status(C, "fmi2GetInteger", st, mk)
         done = k + 1
@@ -502,16 +510,17 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
             break
         # Gauss-Seidel: the torque just computed; Jacobi: the one of the previous step
         if jacobi:
-            tau_addr, tau_prev = tau_prev, crow
+            tau_c.value = tau_prev
+            tau_prev = crow
         else:
-            tau_addr = crow
+            tau_c.value = crow
         mk = len(plogs)
-        st = p_set(Pc, a_ptau, n_tau, tau_addr)
+        st = p_set(Pc, a_ptau, n_tau, tau_c)
         if st:
             _on_status(P, "fmi2SetReal", st, mk)
         f = tic()
         mk = len(plogs)
-        st = p_step(Pc, t, h, 1)
+        st = p_step(Pc, t_c, h_c, true_c)
         if st:
             try:
                 _on_status(P, "fmi2DoStep", st, mk)
