@@ -1,19 +1,25 @@
 """Co-simulation overhead: the 20 s task-1 AFTSMC scenario at 1 kHz, FMUs vs in process.
 
-Run: ``cd /work/main && python benchmarks/cosim_overhead.py [duration_s]``. One run of each, in
-one process (the FMUs are built or taken from the content-hash cache first, not timed):
+Run: ``cd /work/main && python benchmarks/cosim_overhead.py [duration_s] [--repeat R]``. In one
+process (the FMUs are built or taken from the content-hash cache first, and one short co-sim
+warms up extraction and imports; none of that is timed):
 
-* in process: ``verification.loop.run_inprocess`` (wall time), and a timed copy of its loop that
-  splits µs per step into plant (``do_step`` + ``outputs``) and controller (``step`` +
-  ``outputs``);
-* co-simulated: ``verification.cosim.run_cosim`` (Gauss-Seidel) with its profile: µs per macro
-  step in FMI get/set calls and in each FMU's ``fmi2DoStep``; the part of a doStep that is not the
-  Python object's own work (the in-process figure) is the FMI + pythonfmu wrapper overhead.
+* in process: ``verification.loop.run_inprocess`` (wall and CPU time);
+* co-simulated: ``verification.cosim.run_cosim`` (Gauss-Seidel; wall and CPU time, including
+  FMU instantiation and initialisation) with its profile: µs per macro step in the FMI exchange
+  calls (5 getReal/setReal/getInteger) and in each FMU's ``fmi2DoStep``;
+* the plant and controller objects alone, timed step by step in the order the FMUs run them
+  (plant ``do_step`` + ``outputs_vector``; controller ``step`` + ``outputs_list``): the part of
+  an fmi2DoStep that is not the object's own work is the FMI + pythonfmu wrapper overhead.
+
+With ``--repeat R`` each run is repeated R times (interleaved) and the fastest kept: on a
+machine shared with other jobs the wall times vary; CPU seconds vary less and are printed too.
 
 The last line is ``realtime_factor=<simulated s per wall s, co-sim> overhead_ratio=<co-sim wall /
 in-process wall>``.
 """
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -28,70 +34,89 @@ from verification.loop import build_pair, run_inprocess  # noqa: E402
 from verification.ssp import default_scenario  # noqa: E402
 
 
+def _timed(fn):
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w0, time.process_time() - c0
+
+
 def _split_inprocess(sc):
-    """µs per step of plant and controller in the in-process loop order."""
+    """µs per step of the plant and the controller objects, in the FMUs' call order."""
     plant, ctrl = build_pair(sc)
     h, n = sc.comm_step, sc.n_steps
+    y = np.empty(plant.n_outputs)
+    sl = [plant.output_slices[k] for k in ("q", "qd", "base_quat", "base_omega", "base_vel")]
     tp = tc = 0.0
     clock = time.perf_counter
+    plant.outputs_vector(y)
     for k in range(n + 1):
         a = clock()
-        y = plant.outputs()
+        tau = ctrl.step(k * h, y[sl[0]], y[sl[1]], y[sl[2]], y[sl[3]], y[sl[4]])
+        ctrl.outputs_list()
         b = clock()
-        tau = ctrl.step(k * h, y["q"], y["qd"], y["base_quat"], y["base_omega"], y["base_vel"])
-        ctrl.outputs()
-        c = clock()
-        tp += b - a
-        tc += c - b
+        tc += b - a
         if k < n:
             plant.do_step(tau, h)
-            tp += clock() - c
-    return tp / (n + 1) * 1e6, tc / (n + 1) * 1e6
+            plant.outputs_vector(y)
+            tp += clock() - b
+    return tp / n * 1e6, tc / (n + 1) * 1e6
 
 
-def main(duration=20.0):
-    sc = default_scenario().replace(duration=float(duration))
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("duration", nargs="?", type=float, default=20.0, help="simulated s (20)")
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each, fastest kept (1)")
+    a = ap.parse_args(argv)
+    sc = default_scenario().replace(duration=float(a.duration))
     fmus = build_fmus()
     pair = (fmus.plant, fmus.controller)
     run_cosim(sc.replace(duration=0.01), fmus=pair)            # warm-up: extraction, imports
+    run_inprocess(sc.replace(duration=0.01))
     steps = sc.n_steps
+    load = Path("/proc/loadavg").read_text().split()[0] if Path("/proc/loadavg").exists() else "?"
 
-    t0 = time.perf_counter()
-    ref = run_inprocess(sc)
-    wall_in = time.perf_counter() - t0
-
-    prof = {}
-    t0 = time.perf_counter()
-    co = run_cosim(sc, fmus=pair, profile=prof)
-    wall_co = time.perf_counter() - t0
-
+    best_in = best_co = (None, np.inf, np.inf)
+    prof = None
+    for _ in range(max(1, a.repeat)):
+        r = _timed(lambda: run_inprocess(sc))
+        best_in = r if r[1] < best_in[1] else best_in
+        p = {}
+        r = _timed(lambda: run_cosim(sc, fmus=pair, profile=p))
+        if r[1] < best_co[1]:
+            best_co, prof = r, p
+    ref, wall_in, cpu_in = best_in
+    co, wall_co, cpu_co = best_co
     plant_us, ctrl_us = _split_inprocess(sc)
+
     diff = max(co.max_abs_diff(ref).values())
     per = {k: prof[k] / prof["steps"] * 1e6 for k in ("get", "set", "plant_step", "controller_step")}
     loop_us = sum(per.values())
     fmi_calls = per["get"] + per["set"]
     wrap_p = per["plant_step"] - plant_us
     wrap_c = per["controller_step"] - ctrl_us
+    overhead = fmi_calls + wrap_p + wrap_c
     print(f"scenario {sc.name}: task {sc.task} {sc.controller}, {sc.duration:g} s at "
           f"{1 / sc.comm_step:g} Hz ({steps} macro steps), status co-sim {co.meta['status']}, "
-          f"in-process {ref.meta['status']}")
-    print(f"wall in process      {wall_in:8.2f} s   ({wall_in / steps * 1e6:7.1f} us/step)")
-    print(f"wall co-simulated    {wall_co:8.2f} s   ({wall_co / steps * 1e6:7.1f} us/step, "
-          f"incl. instantiate/init)")
-    print(f"co-sim / in-process  {wall_co / wall_in:8.2f}")
+          f"in-process {ref.meta['status']}; load average at start {load}; best of {a.repeat}")
+    print(f"wall in process      {wall_in:8.2f} s   ({wall_in / steps * 1e6:7.1f} us/step)   "
+          f"CPU {cpu_in:7.2f} s ({sc.duration / cpu_in:5.1f}x real time per CPU s)")
+    print(f"wall co-simulated    {wall_co:8.2f} s   ({wall_co / steps * 1e6:7.1f} us/step)   "
+          f"CPU {cpu_co:7.2f} s ({sc.duration / cpu_co:5.1f}x real time per CPU s), "
+          f"incl. instantiate/init")
+    print(f"co-sim / in-process  {wall_co / wall_in:8.2f} wall   {cpu_co / cpu_in:5.2f} CPU")
     print(f"max |co-sim - in-process| over every signal: {diff:.3g}")
-    print("us per macro step, co-simulated:")
-    print(f"  FMI get/set calls (fmpy + pythonfmu, 5 calls)    {fmi_calls:7.1f}")
-    print(f"  plant fmi2DoStep                                 {per['plant_step']:7.1f}"
+    print("us per macro step, co-simulated (wall):")
+    print(f"  FMI exchange calls (5 get/set: fmpy ctypes + pythonfmu)   {fmi_calls:7.1f}")
+    print(f"  plant fmi2DoStep                                          {per['plant_step']:7.1f}"
           f"   = plant object {plant_us:6.1f} + FMI/wrapper {wrap_p:6.1f}")
-    print(f"  controller fmi2DoStep                            {per['controller_step']:7.1f}"
+    print(f"  controller fmi2DoStep                                     {per['controller_step']:7.1f}"
           f"   = controller object {ctrl_us:6.1f} + FMI/wrapper {wrap_c:6.1f}")
-    print(f"  total in the loop                                {loop_us:7.1f}"
-          f"   (FMI overhead {fmi_calls + wrap_p + wrap_c:6.1f} = "
-          f"{(fmi_calls + wrap_p + wrap_c) / loop_us * 100:4.1f} %)")
+    print(f"  total in the loop                                         {loop_us:7.1f}"
+          f"   (FMI overhead {overhead:6.1f} = {overhead / loop_us * 100:4.1f} %; "
+          f"objects {plant_us + ctrl_us:6.1f})")
     print(f"realtime_factor={sc.duration / wall_co:.3g} overhead_ratio={wall_co / wall_in:.3g}")
     return 0 if np.isfinite(diff) else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main(*(float(a) for a in sys.argv[1:])))
+    sys.exit(main())
