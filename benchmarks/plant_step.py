@@ -3,7 +3,8 @@
 Run: ``cd /work/main && python benchmarks/plant_step.py [n_steps]``. Prints one run of each:
 the bare loop (the floor: mj_step with a fixed qfrc_applied on the plant's own truth model),
 do_step with h = step_size (one internal step per call, torque recomputed), do_step with
-h = 10 step_size (Python loop over internal steps only), and the outputs() cost.
+h = 10 step_size (Python loop over internal steps only), and the outputs() and outputs_vector()
+costs.
 """
 
 import sys
@@ -48,11 +49,17 @@ def main(n=20000):
     for _ in range(n // 10):
         p.outputs()
     outs = (time.perf_counter() - t0) / (n // 10) * 1e6
+    vec = np.empty(p.n_outputs)
+    t0 = time.perf_counter()
+    for _ in range(n // 10):
+        p.outputs_vector(vec)
+    outv = (time.perf_counter() - t0) / (n // 10) * 1e6
 
     print(f"bare mujoco.mj_step (RK4, 1 ms)     : {bare:7.2f} us/step")
     print(f"FreeFloatingPlant.do_step(h=1 ms)   : {one:7.2f} us/step   ratio to bare {one / bare:5.2f}")
     print(f"FreeFloatingPlant.do_step(h=10 ms)  : {ten:7.2f} us/step   ratio to bare {ten / bare:5.2f}")
     print(f"FreeFloatingPlant.outputs()         : {outs:7.2f} us/call")
+    print(f"FreeFloatingPlant.outputs_vector()  : {outv:7.2f} us/call   (what the FMU and the loop use)")
 
 
 if __name__ == "__main__":
