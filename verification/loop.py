@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from plant import PlantError
 
 from .errors import FreeswingInputError
 from .scenario import Scenario
@@ -83,6 +84,10 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
     return Trace(times, signals, meta)
 
 
+def _stopped(t, exc) -> str:
+    return f"plant stopped in the step from t={t:.6g} s: {exc}"
+
+
 def _loop_fast(plant, ctrl, scenario):
     """The loop on preallocated trace rows: ``plant.outputs_vector`` fills the plant row, the
     controller's ``outputs_list()`` (tau, s, sd, d_hat, e, e_dot, saturated, sigma_min,
@@ -113,7 +118,11 @@ def _loop_fast(plant, ctrl, scenario):
         tau = step(t, y[meas[0]], y[meas[1]], y[meas[2]], y[meas[3]], y[meas[4]])
         crow[k] = outputs_list()
         if k < n_steps:
-            do_step(tau, h)
+            try:
+                do_step(tau, h)
+            except PlantError as exc:  # diverged: stop like the FMU master stops on Discard
+                status, k_end = _stopped(t, exc), k + 1
+                break
     signals = {name: rows[:k_end, sl[name]].copy() for name in PLANT_SIGNALS}
     signals.update({name: crow[:k_end, c_sl[name]].copy() for name in CONTROLLER_SIGNALS})
     return status, k_end, signals
@@ -143,6 +152,10 @@ def _loop_generic(plant, ctrl, scenario):
         for name in CONTROLLER_SIGNALS:
             buf[name][k] = u[name]
         if k < n_steps:
-            plant.do_step(tau, h)
+            try:
+                plant.do_step(tau, h)
+            except PlantError as exc:
+                status, k_end = _stopped(t, exc), k + 1
+                break
     signals = {name: arr[:k_end] for name, arr in (buf or {}).items()}
     return status, k_end, signals
