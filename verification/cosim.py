@@ -44,7 +44,7 @@ import numpy as np
 from .errors import FreeswingInputError
 from .fmu_params import controller_parameters, plant_parameters
 from .scenario import Scenario, load_scenario
-from .trace import Trace
+from .trace import Trace, run_meta
 
 __all__ = ["run_cosim", "cli_main", "CosimError", "CosimInitError", "FmuInstance",
            "resolve_fmus", "SCHEMES", "MEASUREMENTS"]
@@ -542,15 +542,7 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
         arr = crows[:done, c_off[b]]
         sig[b] = (arr if b == "tau" else arr[:, :m]).copy()
     sig["saturated"] = srows[:done, None].astype(float)
-    meta = {
-        "scenario": sc.to_dict(),
-        "passive_index": [int(i) for i in sc.passive_index],
-        "target": [float(v) for v in sc.target],
-        "status": status,
-        "runner": "cosim",
-        "scheme": scheme,
-    }
-    return Trace(np.arange(done) * h, sig, meta)
+    return Trace(np.arange(done) * h, sig, run_meta(sc, status, "cosim", scheme=scheme))
 
 
 def _no_clock() -> float:

@@ -15,7 +15,7 @@ from plant import PlantError
 
 from .errors import FreeswingInputError
 from .scenario import Scenario
-from .trace import CONTROLLER_SIGNALS, PLANT_SIGNALS, Trace
+from .trace import CONTROLLER_SIGNALS, PLANT_SIGNALS, Trace, run_meta
 
 __all__ = ["build_pair", "run_inprocess"]
 
@@ -73,15 +73,7 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
         status, k_end, signals = _loop_fast(plant, ctrl, scenario)
     else:
         status, k_end, signals = _loop_generic(plant, ctrl, scenario)
-    meta = {
-        "scenario": scenario.to_dict(),
-        "passive_index": [int(i) for i in scenario.passive_index],
-        "target": [float(v) for v in scenario.target],
-        "status": status,
-        "runner": "inprocess",
-    }
-    times = np.arange(k_end) * scenario.comm_step
-    return Trace(times, signals, meta)
+    return Trace(np.arange(k_end) * scenario.comm_step, signals, run_meta(scenario, status, "inprocess"))
 
 
 def _stopped(t, exc) -> str:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Trace", "PLANT_SIGNALS", "CONTROLLER_SIGNALS"]
+__all__ = ["Trace", "PLANT_SIGNALS", "CONTROLLER_SIGNALS", "run_meta"]
 
 PLANT_SIGNALS = ("q", "qd", "base_pos", "base_vel", "base_quat", "base_omega", "base_att_err",
                  "eef_pos", "tau_applied", "momentum_lin", "momentum_ang")
@@ -98,3 +98,13 @@ class Trace:
         return float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
 
 
+def run_meta(scenario, status: str, runner: str, **extra) -> dict:
+    """The ``meta`` of a trace recorded for ``scenario`` (``verification.scenario.Scenario``)."""
+    return {
+        "scenario": scenario.to_dict(),
+        "passive_index": [int(i) for i in scenario.passive_index],
+        "target": [float(v) for v in scenario.target],
+        "status": status,
+        "runner": runner,
+        **extra,
+    }
