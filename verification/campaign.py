@@ -414,9 +414,17 @@ class SerialExecutor(Executor):
 class LocalPoolExecutor(Executor):
     """A local ``ProcessPoolExecutor`` (spawned workers: no fork of a threaded parent)."""
 
+    #: one BLAS thread per worker process: the workers already fill the cores, and idle BLAS
+    #: threads spinning beside them steal CPU (Dask's workers are started the same way)
+    _THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
     def __init__(self, workers: int | None = None):
         import multiprocessing as mp
         self.workers = int(workers or os.cpu_count() or 1)
+        # spawned workers inherit the environment at their (lazy) start: keep it set while the pool lives
+        self._saved_env = {k: os.environ.get(k) for k in self._THREAD_ENV}
+        for k, v in self._THREAD_ENV.items():
+            os.environ.setdefault(k, v)
         self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
 
     def map_unordered(self, fn, items, *args):
@@ -429,6 +437,11 @@ class LocalPoolExecutor(Executor):
 
     def close(self):
         self._pool.shutdown(wait=True, cancel_futures=True)
+        for k, v in self._saved_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def make_executor(workers: int | None = None, scheduler: str | None = None) -> Executor:
