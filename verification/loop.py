@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from plant import PlantError
+from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
+from plant import FreeFloatingPlant, PlantConfig, PlantError, describe_model
 
 from .errors import FreeswingInputError
 from .scenario import Scenario
@@ -28,9 +29,6 @@ def build_pair(scenario: Scenario):
     FreeswingInputError
         If the plant or the controller rejects the configuration (message names the field).
     """
-    from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
-    from plant import FreeFloatingPlant, PlantConfig, PlantError, describe_model
-
     where = f"scenario {scenario.name!r}"
     try:
         info = describe_model(scenario.model_file or None)
