@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from verification.trace import Trace
+from verification.trace import Trace, run_meta
 
 RATING_NM = 310.0
 PEAK_NM = 300.0
@@ -71,9 +71,7 @@ def fake_trace(scenario) -> Trace:
         "tau": tau, "s": s, "sd": np.gradient(s, h, axis=0), "d_hat": np.zeros((n, m)),
         "e": s / 0.01, "saturated": np.zeros((n, 1)),
     }
-    meta = {"scenario": scenario.to_dict(), "passive_index": [int(i) for i in pidx],
-            "target": [float(x) for x in tgt], "status": "ok", "runner": "falsify-fake"}
-    return Trace(t, sig, meta)
+    return Trace(t, sig, run_meta(scenario, "ok", "falsify-fake"))
 
 
 def fake_runner(scenario) -> Trace:

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from verification.trace import Trace
+from verification.trace import Trace, run_meta
 
 
 def _scalar(v) -> float:
@@ -71,9 +71,7 @@ def fake_trace(scenario, duration=None) -> Trace:
         "tau": tau, "s": s, "sd": np.gradient(s, h, axis=0) if n > 1 else np.zeros_like(s),
         "d_hat": np.zeros((n, m)), "e": s / 0.01, "saturated": np.zeros((n, 1)),
     }
-    meta = {"scenario": scenario.to_dict(), "passive_index": [int(i) for i in pidx],
-            "target": [float(x) for x in tgt], "status": "ok", "runner": "fake"}
-    return Trace(t, sig, meta)
+    return Trace(t, sig, run_meta(scenario, "ok", "fake"))
 
 
 def fake_runner(scenario) -> Trace:
