@@ -27,10 +27,8 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-from scipy.linalg import lapack
 
-from .attitude import _attitude_lists
-from .coupling import Coupling
+from . import kernel as K
 from .errors import ControllerError
 from .fuzzy import FuzzyEstimator
 from .nominal import NominalModel, Partition
@@ -41,7 +39,6 @@ __all__ = ["ControllerConfig", "SwingFailureController", "MODES", "TASKS"]
 #: mode names; FMU integer codes are the positions (0 TSMC, 1 AFTSMC, 2 baseline)
 MODES = ("TSMC", "AFTSMC", "baseline")
 TASKS = (1, 2)
-_HALF_PI = 0.5 * math.pi
 _PER_CHANNEL_POSITIVE = ("alpha", "k", "eta", "b", "gamma", "s_range", "sd_range", "d_range")
 
 
@@ -346,7 +343,6 @@ class SwingFailureController:
         self._dt = cfg.control_step
         self._sd_a = 1.0 if cfg.sd_filter_steps == 0 else 1.0 - math.exp(-1.0 / cfg.sd_filter_steps)
         self._lam2_max = cfg.lambda_max ** 2
-        self._sig0_2 = cfg.sigma_0 ** 2
         self.fuzzy = None
         if cfg.mode == "AFTSMC":
             d_range = _per_channel(cfg, "d_range", m, n_p)
@@ -363,88 +359,82 @@ class SwingFailureController:
             kp, kd = lqr_pd_gains(cfg.lqr_q[0], cfg.lqr_q[1], cfg.lqr_r)
             self.kp = np.full(m, kp)
             self.kd = np.full(m, kd)
-        self._coupling = Coupling(self.nominal, part)
         self._alloc()
         self.reset()
 
     # ---------------------------------------------------------------- buffers
     def _alloc(self):
-        n, m, part = self.n, self.m, self.partition
+        """The kernel's arrays (layout in :mod:`controller_fmu.kernel`) and their named views."""
+        cfg, n, m, part = self.config, self.n, self.m, self.partition
         n_p, n_a, n_u = part.n_p, part.n_a, part.n_u
         nv = 6 + n
-        # measurement buffer laid out as MuJoCo's [quat, q | v, omega, qd] so that two slice
-        # copies fill qpos[3:] and qvel
+        # measurement buffer laid out as MuJoCo's [quat, q | v, omega, qd]
         self._meas = np.empty(4 + n + nv)
-        self._meas_qpos = self._meas[:4 + n]
-        self._meas_qvel = self._meas[4 + n:]
+        ip = np.empty(K.I_HDR + nv + n_a + n_p, dtype=np.int64)
+        ip[:K.I_HDR] = (n, nv, n_u, n_a, n_p, m, self.task, MODES.index(self.mode))
+        ip[K.I_HDR:K.I_HDR + nv] = np.concatenate([part.u, part.a])
+        ip[K.I_HDR + nv:K.I_HDR + nv + n_a] = part.active
+        ip[K.I_HDR + nv + n_a:] = part.passive
+        fp = np.zeros(K.N_F + n_a)
+        fp[K.F_R] = self._r
+        fp[K.F_EMIN] = cfg.e_min
+        fp[K.F_SDA] = self._sd_a
+        fp[K.F_INVDT] = 1.0 / self._dt
+        fp[K.F_KN] = cfg.K_n
+        fp[K.F_KNP] = cfg.K_np
+        fp[K.F_SIG0] = cfg.sigma_0
+        fp[K.F_LAM2MAX] = self._lam2_max
+        fp[K.F_T] = cfg.move_time
+        fp[K.N_F:] = self._tau_max_a
+        ch = np.zeros((K.N_CH, m))
+        ch[K.C_ALPHA] = self.alpha
+        ch[K.C_ALPHAR] = self.alpha * self._r
+        ch[K.C_K] = self.k
+        ch[K.C_ETA] = self.eta
+        ch[K.C_INVB] = 1.0 / self.b
+        if self.kp is not None:
+            ch[K.C_KP] = self.kp
+            ch[K.C_KD] = self.kd
+        fz = self.fuzzy
+        if fz is not None:
+            ch[K.C_INVS] = fz.inv_s
+            ch[K.C_INVSD] = fz.inv_sd
+            ch[K.C_GDT] = fz.gamma * fz.dt
+            ch[K.C_TMAX] = fz.theta_max
+            self._theta, self._xi = fz.theta, fz.xi        # the estimator's own arrays
+        else:
+            self._theta = self._xi = np.zeros((m, 49))
+        self._ip, self._fp, self._ch = ip, fp, ch
+        self._st = np.zeros(K.S_HDR + 2 * m + n_a)
+        self._q_a0_sl = slice(K.S_HDR + 2 * m, K.S_HDR + 2 * m + n_a)
+        lay = self._layout = K.out_layout(n, m, n_a)
+        self._out = np.zeros(lay["size"])
+        self._out_head = self._out[:lay["damping"].stop]      # tau .. damping (outputs_list)
+        self._tau = self._out[lay["tau"]]
+        self._A = np.zeros((m, n_a))
+        self._bvec = np.zeros(m)
         self._i_q = 4
-        self._i_qd = 4 + n + 6
-        self._i_w = 4 + n + 3
-        self._passive_list = part.passive.tolist()
-        self._n_p = n_p
-        self._y_idx = [self._i_q + i for i in self._passive_list]     # passive q, qd in the buffer
-        self._yd_idx = [self._i_qd + i for i in self._passive_list]
-        self._active_list = part.active.tolist()
-        self._qd_a_idx = self._i_qd + part.active       # indices of qd_A in the buffer
-        self._qd_a_list = self._qd_a_idx.tolist()
-        self._neg_K_n = -self.config.K_n
-        self._q_a_idx = self._i_q + part.active
-        self._A = np.empty((m, n_a))
-        self._At = self._A.T
-        self._bvec = np.empty(m)
-        self._AAt = np.empty((m, m))
-        self._r_m = np.empty(m)
-        self._z = np.empty(n_a)
-        # w = [nu_dot_u ; theta_dd_A]: tau_A = [M_au M_aa] w + c_a in one product
-        self._w = np.empty(n_u + n_a)
-        self._nud_u = self._w[:n_u]
-        self._thdd = self._w[n_u:]
-        self._Ma_row = self._coupling._perm[n_u:, :nv]   # view [M_au | M_aa]
-        self._tau_a = np.empty(n_a)
-        self._tmp_a = np.empty(n_a)
-        self._q_a0 = np.zeros(n_a)
-        self._tau = np.zeros(n)
-        self._G = np.empty((3, 3))
-        self._h = np.empty(3)
-        self._unit = np.array([1.0, 0.0, 0.0, 0.0])
-        self._diag = np.arange(m) * (m + 1)
-        self._ydd_ref0 = [0.0] * m
-        self._zero_m = [0.0] * m
-        self._alpha_l = self.alpha.tolist()
-        self._alpha_r_l = (self.alpha * self._r).tolist()
-        self._k_l = self.k.tolist()
-        self._eta_l = self.eta.tolist()
-        self._inv_b_l = (1.0 / self.b).tolist()
-        self._kp_l = None if self.kp is None else self.kp.tolist()
-        self._kd_l = None if self.kd is None else self.kd.tolist()
-        self._tmax_l = self._tau_max_a.tolist()
+        self._passive_idx = 4 + part.passive
+        self._active_idx = 4 + part.active
 
     def reset(self):
         """Back to the state before the first step (references unlatched, fuzzy re-initialised)."""
-        m = self.m
         self._started = False
-        self._t0 = 0.0
-        self._q_b0 = self._unit.copy()
-        self._y0_p = [0.0] * self.partition.n_p
-        self._target_p = None if self._target_fixed is None else self._target_fixed.tolist()
-        self._s = [0.0] * m
-        self._sd = [0.0] * m
-        self._s_state = [0.0] * m      # filter memory (s and s_dot of the last advancing step)
-        self._sd_state = [0.0] * m
-        self._d_hat = [0.0] * m
-        self._e = [0.0] * m
-        self._ed = [0.0] * m
-        self._ydd_cmd = [0.0] * m
-        self._tau[...] = 0.0
-        self._thdd[...] = 0.0
+        self._steps = 0
+        self._st[...] = 0.0
+        self._st[K.S_QB0] = 1.0
+        self._out[...] = 0.0
         self._A[...] = 0.0
         self._bvec[...] = 0.0
-        self._saturated = 0
-        self._sigma_min = 0.0
-        self._lambda = 0.0
-        self._steps = 0
+        self._ch[K.C_Y0] = 0.0
+        self._target_latched = self._target_fixed is not None
+        self._ch[K.C_TARGET, :self._n_p] = 0.0 if self._target_fixed is None else self._target_fixed
         if self.fuzzy is not None:
             self.fuzzy.reset()
+
+    @property
+    def _n_p(self) -> int:
+        return self.partition.n_p
 
     def set_target(self, target):
         """Change the passive-joint targets (rad; n values or n_p values) between steps.
@@ -459,42 +449,27 @@ class SwingFailureController:
         if not np.all(np.isfinite(tgt)):
             raise ControllerError("target has a non-finite value; allowed: finite angles in rad")
         self._target_fixed = tgt.copy()
-        self._target_p = tgt.tolist()
+        self._ch[K.C_TARGET, :self._n_p] = tgt
+        self._target_latched = True
 
     # ------------------------------------------------------------------ step
-    def _read(self, t, q, qd, base_quat, base_omega, base_vel):
-        """Copy the measurement into the MuJoCo-ordered buffer, check it, normalise the quaternion;
-        returns the buffer as a list of floats."""
+    def _measurement_error(self, t, q, qd, base_quat, base_omega, base_vel, code=None):
+        """The ControllerError naming what is wrong with a rejected measurement."""
         n = self.n
-        buf = self._meas
-        try:
-            np.concatenate((base_quat, q, base_vel, base_omega, qd), out=buf)
-        except (ValueError, TypeError):
+        if code is None:          # the buffer could not be filled: a shape or type problem
             for name, v, k in (("q", q, n), ("qd", qd, n), ("base_quat", base_quat, 4),
                                ("base_omega", base_omega, 3), ("base_vel", base_vel, 3)):
                 if np.size(v) != k or np.ndim(v) != 1:
-                    raise ControllerError(
-                        f"measurement {name} has shape {np.shape(v)}; allowed: a flat array of {k} values") from None
-            raise ControllerError("measurements must be numeric arrays") from None
-        # one dot product propagates any NaN/Inf; the precise check runs only if it is not finite
-        if not (math.isfinite(t) and math.isfinite(float(buf.dot(buf)))):
-            if not math.isfinite(t):
-                raise ControllerError("measurement t has a non-finite value")
-            i = 4 + n
-            for name, lo, hi in (("q", 4, i), ("qd", i + 6, i + 6 + n), ("base_quat", 0, 4),
-                                 ("base_omega", i + 3, i + 6), ("base_vel", i, i + 3)):
-                if not np.isfinite(buf[lo:hi]).all():
-                    raise ControllerError(f"measurement {name} has a non-finite value")
-        vals = buf.tolist()
-        w0, x0, y0, z0 = vals[0], vals[1], vals[2], vals[3]
-        nrm = math.sqrt(w0 * w0 + x0 * x0 + y0 * y0 + z0 * z0)
-        if not nrm > 1e-12:
-            raise ControllerError("measurement base_quat has zero norm")
-        if nrm != 1.0:
-            inv = 1.0 / nrm
-            vals[0:4] = w0 * inv, x0 * inv, y0 * inv, z0 * inv
-            buf[:4] = vals[0:4]
-        return vals
+                    return ControllerError(
+                        f"measurement {name} has shape {np.shape(v)}; allowed: a flat array of {k} values")
+            return ControllerError("measurements must be numeric arrays")
+        if not math.isfinite(t):
+            return ControllerError("measurement t has a non-finite value")
+        for name, v in (("q", q), ("qd", qd), ("base_quat", base_quat),
+                        ("base_omega", base_omega), ("base_vel", base_vel)):
+            if not np.isfinite(np.asarray(v, dtype=float)).all():
+                return ControllerError(f"measurement {name} has a non-finite value")
+        return ControllerError("measurement base_quat has zero norm")
 
     def step(self, t, q, qd, base_quat, base_omega, base_vel, advance=True):
         """One control step.
@@ -529,162 +504,51 @@ class SwingFailureController:
 
         Notes
         -----
-        Matrices (M, coupling, task map, pseudo-inverse, torques) are numpy/LAPACK on preallocated
-        buffers; the per-channel sliding law (m <= 6 scalars) runs on Python floats, which costs
-        ~10x less than a chain of numpy calls on 2-4 element arrays. It is the same law as the
-        vectorised reference functions of :mod:`controller_fmu.sliding` (a test checks that).
+        MuJoCo computes the nominal M and c at the measured state; everything after that (steps
+        2-6 and the adaptation) is one call of the compiled :func:`controller_fmu.kernel.control_law`.
+        It is the same law as the numpy reference functions of :mod:`controller_fmu.coupling`,
+        :mod:`controller_fmu.sliding`, :mod:`controller_fmu.fuzzy` (tests check that).
         """
         try:
             t = float(t)
         except (TypeError, ValueError):
             raise ControllerError(f"measurement t must be a number (got {t!r})") from None
-        vals = self._read(t, q, qd, base_quat, base_omega, base_vel)
-        cfg = self.config
         buf = self._meas
-        m = self.m
-        n_p = self._n_p
-        if not self._started:
-            self._started = True
-            self._t0 = t
-            self._q_b0 = buf[:4].copy()
-            self._q_b0_l = vals[0:4]
-            self._y0_p = [vals[i] for i in self._y_idx]
-            self._q_a0 = buf[self._q_a_idx]
-            if self._target_p is None:
-                self._target_p = list(self._y0_p)
-        # 1-2. nominal dynamics at the measured state, coupling J_c, g_c
+        try:
+            np.concatenate((base_quat, q, base_vel, base_omega, qd), out=buf)
+        except (ValueError, TypeError):
+            raise self._measurement_error(t, q, qd, base_quat, base_omega, base_vel) from None
         nom = self.nominal
-        nom._qpos[3:] = self._meas_qpos
-        nom._qvel[:] = self._meas_qvel
+        code = K.prepare(buf, nom._qpos, nom._qvel) if math.isfinite(t) else 1
+        if code:
+            raise self._measurement_error(t, q, qd, base_quat, base_omega, base_vel, code)
+        if not self._started:
+            self._latch(t)
         nom.compute()
-        cp = self._coupling
-        cp.compute()
-        Jc, gc = cp.Jc, cp.gc
-        # 3. controlled variables and task map y_dd = A theta_dd_A + b
-        A, bvec = self._A, self._bvec
-        A[:n_p] = Jc[6:6 + n_p]
-        bvec[:n_p] = gc[6:6 + n_p]
-        y = [vals[i] for i in self._y_idx]
-        ydot = [vals[i] for i in self._yd_idx]
-        if self.task == 2:
-            iw = self._i_w
-            ya, yda, Gl, hl = _attitude_lists(self._q_b0_l, vals[0:4], vals[iw:iw + 3])
-            G = self._G
-            G[:] = Gl
-            G.dot(Jc[3:6], out=A[n_p:])
-            G.dot(gc[3:6], out=bvec[n_p:])
-            self._h[:] = hl
-            bvec[n_p:] += self._h
-            y += ya
-            ydot += yda
-        # references
-        if self.task == 1:
-            yr = self._target_p + [0.0] * (m - n_p)
-            ydr = yddr = self._zero_m
-        else:
-            T = cfg.move_time
-            p, dp, ddp = quintic_profile((t - self._t0) / T)
-            yr = [0.0] * m
-            ydr = [0.0] * m
-            yddr = [0.0] * m
-            vT, aT = dp / T, ddp / (T * T)
-            for j in range(n_p):
-                dy = self._target_p[j] - self._y0_p[j]
-                yr[j] = self._y0_p[j] + p * dy
-                ydr[j] = vT * dy
-                yddr[j] = aT * dy
-        # 4. per-channel sliding law (Python floats; see Notes)
-        r, e_min = self._r, cfg.e_min
-        rm1 = r - 1.0
-        alpha, alpha_r = self._alpha_l, self._alpha_r_l
-        first = self._steps == 0
-        sd_a, inv_dt = self._sd_a, 1.0 / self._dt
-        s_prev, sd_prev = self._s_state, self._sd_state
-        e_l, ed_l, s_l, sd_l, cmd = [0.0] * m, [0.0] * m, [0.0] * m, [0.0] * m, [0.0] * m
-        baseline = self.mode == "baseline"
-        for j in range(m):
-            ej = y[j] - yr[j]
-            edj = ydot[j] - ydr[j]
-            aej = abs(ej)
-            sj = edj + alpha[j] * math.copysign(aej ** r, ej)
-            e_l[j] = ej
-            ed_l[j] = edj
-            s_l[j] = sj
-            # s_dot: backward difference of s, first-order low pass (0 at the first step)
-            sd_l[j] = 0.0 if first else sd_prev[j] + sd_a * ((sj - s_prev[j]) * inv_dt - sd_prev[j])
-            if baseline:
-                cmd[j] = yddr[j] - self._kp_l[j] * ej - self._kd_l[j] * edj
-            else:
-                eq = alpha_r[j] * (aej if aej > e_min else e_min) ** rm1 * edj
-                x = sj * self._inv_b_l[j]
-                x = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
-                cmd[j] = yddr[j] - eq - self._eta_l[j] * math.sin(_HALF_PI * x) - self._k_l[j] * sj
-        if self.fuzzy is not None:
-            dh = self.fuzzy.estimate(s_l, sd_l).tolist()
-            for j in range(m):
-                cmd[j] -= dh[j]
-            self._d_hat = dh
-        self._e, self._ed, self._s, self._sd, self._ydd_cmd = e_l, ed_l, s_l, sd_l, cmd
+        K.control_law(t, self._steps == 0, advance is True or bool(advance), nom._Mc, buf,
+                      self._ip, self._fp, self._ch, self._st, self._theta, self._xi, self._out,
+                      self._A, self._bvec)
         if advance:
-            self._s_state, self._sd_state = s_l, sd_l
-        # 5. damped pseudo-inverse with null-space damping:
-        #    theta_dd = z + A^T (A A^T + lambda^2 I)^-1 (y_dd_cmd - b - A z),  z = -K_n theta_dot_A
-        #    (algebraically A+ (y_dd_cmd - b) + (I - A+ A) z)
-        z = self._z
-        nk = self._neg_K_n
-        z[:] = [vals[i] * nk for i in self._qd_a_list]        # -K_n theta_dot_A
-        if cfg.K_np > 0.0:
-            buf.take(self._q_a_idx, out=self._tmp_a)
-            self._tmp_a -= self._q_a0
-            self._tmp_a *= cfg.K_np
-            z -= self._tmp_a
-        AAt = self._AAt
-        A.dot(self._At, out=AAt)        # (ndarray.dot: no dispatcher frame)
-        ev = lapack.dsyevd(AAt, compute_v=0)[0]
-        lam_min = float(ev[0])
-        if lam_min < 0.0:
-            lam_min = 0.0
-        self._sigma_min = sig = math.sqrt(lam_min)
-        rr = self._r_m
-        A.dot(z, out=rr)
-        rr[:] = [(c - az) - bj for c, az, bj in zip(cmd, rr.tolist(), bvec.tolist())]
-        lam2 = 0.0
-        if sig < cfg.sigma_0:
-            lam2 = self._lam2_max * (1.0 - lam_min / self._sig0_2)
-            AAt.flat[self._diag] += lam2
-        self._lambda = math.sqrt(lam2)
-        _, x, info = lapack.dposv(AAt, rr)
-        if info != 0:   # exactly singular and undamped (lambda_max = 0): least squares
-            x = np.linalg.lstsq(AAt, rr, rcond=None)[0]
-        thdd = self._thdd
-        self._At.dot(x, out=thdd)
-        thdd += z
-        # 6. nu_dot_u = J_c theta_dd + g_c ; tau_A = [M_au M_aa][nu_dot_u; theta_dd] + c_a
-        Jc.dot(thdd, out=self._nud_u)
-        self._nud_u += gc
-        tau_a = self._tau_a
-        self._Ma_row.dot(self._w, out=tau_a)
-        tl = [a + c for a, c in zip(tau_a.tolist(), cp.ca.tolist())]     # + c_a
-        nsat = 0
-        tau = self._tau
-        for i, ja in enumerate(self._active_list):
-            v, lim = tl[i], self._tmax_l[i]
-            if v > lim:
-                v = lim
-                nsat += 1
-            elif v < -lim:
-                v = -lim
-                nsat += 1
-            tau[ja] = v
-        self._saturated = nsat
-        # adaptation (forward Euler over the coming control step)
-        if advance:
-            if self.fuzzy is not None:
-                self.fuzzy.adapt(s_l)
             self._steps += 1
-        return tau.copy()
+        return self._tau.copy()
+
+    def _latch(self, t: float) -> None:
+        """First step: latch t0, the base attitude, the passive start angles (the task-2 quintic's
+        start, and the target when none is given) and the active start angles (K_np)."""
+        buf, st, ch, n_p = self._meas, self._st, self._ch, self._n_p
+        self._started = True
+        st[K.S_T0] = t
+        st[K.S_QB0:K.S_QB0 + 4] = buf[:4]
+        ch[K.C_Y0, :n_p] = buf[self._passive_idx]
+        st[self._q_a0_sl] = buf[self._active_idx]
+        if not self._target_latched:
+            ch[K.C_TARGET, :n_p] = ch[K.C_Y0, :n_p]
+            self._target_latched = True
 
     # --------------------------------------------------------------- outputs
+    def _o(self, name: str) -> np.ndarray:
+        return self._out[self._layout[name]]
+
     def outputs(self) -> dict:
         """Signals of the last step (copies; zeros and sigma_min = 0 before the first step).
 
@@ -696,16 +560,17 @@ class SwingFailureController:
             ``e_dot`` (m,) error rates; ``saturated`` int, clipped torque components;
             ``sigma_min`` float, sigma_min(A); ``damping`` float, lambda of the pseudo-inverse.
         """
+        o = self._o
         return {
             "tau": self._tau.copy(),
-            "s": np.array(self._s),
-            "sd": np.array(self._sd),
-            "d_hat": np.array(self._d_hat),
-            "e": np.array(self._e),
-            "e_dot": np.array(self._ed),
-            "saturated": self._saturated,
-            "sigma_min": self._sigma_min,
-            "damping": self._lambda,
+            "s": o("s").copy(),
+            "sd": o("sd").copy(),
+            "d_hat": o("d_hat").copy(),
+            "e": o("e").copy(),
+            "e_dot": o("e_dot").copy(),
+            "saturated": int(o("saturated")[0]),
+            "sigma_min": float(o("sigma_min")[0]),
+            "damping": float(o("damping")[0]),
         }
 
     def outputs_list(self, slots=None) -> list:
@@ -722,15 +587,20 @@ class SwingFailureController:
             ``tau`` (n), then ``s``, ``sd``, ``d_hat``, ``e``, ``e_dot`` (``slots`` each), then
             ``saturated``, ``sigma_min``, ``damping``: the values of :meth:`outputs`.
         """
-        pad = [] if slots is None or slots <= self.m else [0.0] * (slots - self.m)
-        return (self._tau.tolist() + self._s + pad + self._sd + pad + self._d_hat + pad
-                + self._e + pad + self._ed + pad
-                + [float(self._saturated), self._sigma_min, self._lambda])
+        vals = self._out_head.tolist()
+        if slots is None or slots <= self.m:
+            return vals
+        n, m = self.n, self.m
+        pad = [0.0] * (slots - m)
+        out = vals[:n]
+        for j in range(5):
+            out += vals[n + j * m:n + (j + 1) * m] + pad
+        return out + vals[n + 5 * m:]
 
     @property
     def commanded_acceleration(self) -> np.ndarray:
         """``y_dd_cmd`` (m,) of the last step (units of y per s^2), a copy."""
-        return np.array(self._ydd_cmd)
+        return self._o("ydd_cmd").copy()
 
     def task_map(self):
         """``(A, b)`` of the last step: ``y_dd = A theta_dd_A + b``, shapes (m, n_a), (m,); copies."""
@@ -738,7 +608,7 @@ class SwingFailureController:
 
     def active_acceleration(self) -> np.ndarray:
         """``theta_dd_A`` (n_a,) chosen at the last step, rad/s^2, a copy."""
-        return self._thdd.copy()
+        return self._o("thdd").copy()
 
     @property
     def started(self) -> bool:
@@ -748,17 +618,17 @@ class SwingFailureController:
     @property
     def q_b0(self) -> np.ndarray:
         """Latched reference attitude (4,), a copy."""
-        return self._q_b0.copy()
+        return self._st[K.S_QB0:K.S_QB0 + 4].copy()
 
     def reference(self, t):
         """Passive-joint reference (y_d, y_d_dot, y_d_ddot), each (n_p,), at time t (after the
         first step)."""
         n_p = self.partition.n_p
-        tgt = np.array(self._target_p if self._target_p is not None else [0.0] * n_p)
+        tgt = self._ch[K.C_TARGET, :n_p].copy()
         if self.task == 1:
             return tgt, np.zeros(n_p), np.zeros(n_p)
         T = self.config.move_time
-        p, dp, ddp = quintic_profile((float(t) - self._t0) / T)
-        y0 = np.array(self._y0_p)
+        p, dp, ddp = quintic_profile((float(t) - self._st[K.S_T0]) / T)
+        y0 = self._ch[K.C_Y0, :n_p].copy()
         dy = tgt - y0
         return y0 + p * dy, dp / T * dy, ddp / (T * T) * dy

@@ -49,7 +49,7 @@ __all__ = ["FMU_SPECS", "FmuSpec", "BuildResult", "build_fmus", "content_hash", 
 PLANT_FMU = "FreeFloatingManipulator.fmu"
 CONTROLLER_FMU = "SwingFailureController.fmu"
 SSP_FILE = "freeswing.ssp"
-_BUILD_FORMAT = 3        # bump when the build output changes without a source change
+_BUILD_FORMAT = 4        # bump when the build output changes without a source change
 
 
 @dataclass(frozen=True)
@@ -130,7 +130,7 @@ def _versions() -> dict:
     from importlib import metadata
     out = {"python": f"{sys.version_info.major}.{sys.version_info.minor}.{sys.version_info.micro}",
            "freeswing": __version__}
-    for dist in ("pythonfmu", "fmpy", "mujoco", "numpy", "scipy"):
+    for dist in ("pythonfmu", "fmpy", "mujoco", "numpy", "scipy", "numba"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
@@ -318,6 +318,10 @@ def _assemble(spec: FmuSpec, workdir: Path, meta: dict, dest: Path, digest: str)
             zout.writestr("documentation/licenses/LICENSE.txt", fmu_docs.LICENSE_TEXT)
             for f in sorted((workdir / "reference").iterdir()):
                 zout.write(f, f"extra/reference/{f.name}")
+            # numba's cache of the package's kernel (pythonfmu leaves __pycache__ out)
+            jit = workdir / "stage" / spec.package / "__pycache__"
+            for f in sorted(jit.glob("*.nb[ic]")) if jit.is_dir() else ():
+                zout.write(f, f"resources/{spec.package}/__pycache__/{f.name}")
     os.replace(tmp, dest)
 
 
@@ -406,6 +410,7 @@ def _worker_main(argv) -> None:
         shutil.copy2(f, pkg_dst / rel)
     entry = stage / f"{spec.entry}.py"
     shutil.copy2(root / spec.package / f"{spec.entry}.py", entry)
+    _ship_jit_cache(stage, spec.package)
 
     print("@@ build", flush=True)
     from pythonfmu import FmuBuilder
@@ -426,6 +431,21 @@ def _worker_main(argv) -> None:
     (workdir / "meta.json").write_text(json.dumps({"variables": variables, "info": info},
                                                   allow_nan=True))
     print("@@ done", flush=True)
+
+
+def _ship_jit_cache(stage: Path, package: str) -> None:
+    """Compile the package's numba kernel (if it has one) inside the staged copy, so that the FMU
+    carries numba's cache (``<package>/__pycache__/kernel.*.nbi``/``.nbc``; keyed by the source's
+    content hash, the numba version and the CPU). An FMU instantiated on a machine like the build
+    machine then loads the kernel (~0.1 s) instead of compiling it (~8 s). Runs in a fresh
+    interpreter so that nothing but the staged package can be imported under that name.
+    (:func:`_assemble` adds the ``*.nbi``/``*.nbc`` files to the archive.)"""
+    if not (stage / package / "kernel.py").is_file():
+        return
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import importlib; "
+            "k = importlib.import_module(sys.argv[2] + '.kernel'); "
+            "assert k.__file__.startswith(sys.argv[1]), k.__file__; k.warm_up()")
+    subprocess.run([sys.executable, "-c", code, str(stage), package], check=True)
 
 
 def _fmpy_interp(time_k: float, t, table):

@@ -199,6 +199,14 @@ def index_html(kind: str, variables: list, info: dict, version: str, mjcf=None) 
             f"{html.escape(version)}.</p></body></html>\n")
 
 
+_CONTROLLER_DEPS = """* scipy (>= 1.11) and python-control (>= 0.10) (baseline LQR design, linear algebra);
+* numba (>= 0.61): the control law is one compiled kernel (resources/controller_fmu/kernel.py).
+  The FMU carries numba's cache of it (resources/controller_fmu/__pycache__/*.nbi, *.nbc),
+  valid for the numba version and the CPU of the build machine; elsewhere the kernel is compiled
+  at the first step of the first instance in a process (~8 s) and cached next to the extracted
+  source when that folder is writable."""
+
+
 def external_dependencies(kind: str) -> str:
     """The FMU's ``documentation/externalDependencies.txt``."""
     pkg = "plant" if kind == "plant" else "controller_fmu"
@@ -215,7 +223,7 @@ needs, installed in that interpreter:
 * numpy (>= 1.26);
 * mujoco (>= 3.2), the MuJoCo physics engine and its Python bindings
   {"(plant dynamics)" if kind == "plant" else "(nominal model of the controller)"};
-{"* scipy (>= 1.11) and python-control (>= 0.10) (baseline LQR design, linear algebra)" if kind != "plant" else ""}
+{_CONTROLLER_DEPS if kind != "plant" else ""}
 
 Hosts that are Python processes (fmpy, libcosimpy, the freeswing master) provide the interpreter
 already. A host that is not a Python process on Linux must load libpython into the process before

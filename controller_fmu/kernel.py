@@ -1,0 +1,532 @@
+"""Compiled per-step kernel of :class:`controller_fmu.SwingFailureController` (numba).
+
+One call of :func:`control_law` does steps 2-6 of the control law (model-and-control.md §3-6)
+after MuJoCo has computed the nominal ``M(q)`` and ``c(q, nu)``: the coupling solve, the task map,
+the references, the per-channel sliding law, the fuzzy estimate and its adaptation, the damped
+pseudo-inverse and the torque inverse with clipping. :func:`prepare` checks and normalises one
+measurement and writes it into the nominal model's ``qpos``/``qvel``.
+
+Why compiled: the law works on 2-13 element vectors and an 11x11 solve; as a chain of numpy calls
+it cost ~40 us per step (call overhead, not arithmetic), here it is ~2 us. The arithmetic is the
+same as the numpy reference functions (``coupling.coupling_matrices``, ``sliding``,
+``fuzzy.basis``, ``attitude.attitude_kinematics``); tests compare them.
+
+Data layout (all arrays owned by the controller; built once in its constructor):
+
+* ``Mc`` (nv*nv + nv,): ``M`` row-major then ``c`` (``NominalModel._Mc``).
+* ``meas`` (4 + n + nv,): the measurement in MuJoCo order ``[quat, q | v_b, omega_b, qd]``.
+* ``ip`` (int64): header (``I_*``) then the DOF permutation ``[u, a]`` (nv), the active joint
+  indices (n_a) and the passive joint indices (n_p).
+* ``fp`` (float): scalar parameters (``F_*``), then tau_max of the active joints (n_a), N.m.
+* ``ch`` (N_CH, m): per-channel parameters (``C_*``); rows target/y0 are used for j < n_p.
+* ``st`` (float): ``[t0, q_b0 (4)]`` then ``s`` memory (m), ``s_dot`` memory (m), ``q_A0`` (n_a).
+* ``theta``, ``xi`` (m, 49): fuzzy parameters and basis (AFTSMC; other modes pass them unused).
+* ``out`` (float): tau (n), s, s_dot, d_hat, e, e_dot (m each), saturated, sigma_min, lambda,
+  y_dd_cmd (m), theta_dd_A (n_a) — see ``out_layout``.
+* ``A`` (m, n_a), ``b`` (m,): the task map of the step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["control_law", "coupling_solve", "warm_up", "damped_pinv_step", "prepare", "chol_solve", "lu_solve", "sym_eig", "out_layout",
+           "I_N", "I_NV", "I_NU", "I_NA", "I_NP", "I_M", "I_TASK", "I_MODE", "I_HDR",
+           "F_R", "F_EMIN", "F_SDA", "F_INVDT", "F_KN", "F_KNP", "F_SIG0",
+           "F_LAM2MAX", "F_T", "N_F",
+           "C_ALPHA", "C_ALPHAR", "C_K", "C_ETA", "C_INVB", "C_KP", "C_KD", "C_INVS", "C_INVSD",
+           "C_GDT", "C_TMAX", "C_TARGET", "C_Y0", "N_CH", "S_T0", "S_QB0", "S_HDR",
+           "MODE_TSMC", "MODE_AFTSMC", "MODE_BASELINE"]
+
+# integer header of ip
+I_N, I_NV, I_NU, I_NA, I_NP, I_M, I_TASK, I_MODE, I_HDR = range(9)
+# scalar parameters in fp
+(F_R, F_EMIN, F_SDA, F_INVDT, F_KN, F_KNP, F_SIG0, F_LAM2MAX, F_T, N_F) = range(10)
+# per-channel rows of ch
+(C_ALPHA, C_ALPHAR, C_K, C_ETA, C_INVB, C_KP, C_KD, C_INVS, C_INVSD, C_GDT, C_TMAX, C_TARGET,
+ C_Y0, N_CH) = range(14)
+# state header of st
+S_T0, S_QB0, S_HDR = 0, 1, 5
+MODE_TSMC, MODE_AFTSMC, MODE_BASELINE = 0, 1, 2
+
+_N_SETS = 7
+_HALF_PI = 0.5 * math.pi
+_SIGMA = 1.0 / 6.0
+_NEG_INV2S2 = -1.0 / (2.0 * _SIGMA * _SIGMA)
+
+
+def out_layout(n: int, m: int, n_a: int) -> dict:
+    """Slices of the ``out`` array by name (and its length under ``"size"``)."""
+    names = (("tau", n), ("s", m), ("sd", m), ("d_hat", m), ("e", m), ("e_dot", m),
+             ("saturated", 1), ("sigma_min", 1), ("damping", 1), ("ydd_cmd", m), ("thdd", n_a))
+    lay, o = {}, 0
+    for name, k in names:
+        lay[name] = slice(o, o + k)
+        o += k
+    lay["size"] = o
+    return lay
+
+
+@njit(cache=True)
+def chol_solve(A, B):
+    """Solve ``A X = B`` in place for symmetric positive definite A (k, k) and B (k, r).
+
+    A is overwritten by its Cholesky factor (lower triangle), B by X. Returns False (A and B
+    then partly overwritten) if A is not positive definite (a pivot <= 0), like LAPACK dposv.
+    """
+    k = A.shape[0]
+    r = B.shape[1]
+    for j in range(k):
+        s = A[j, j]
+        for p in range(j):
+            s -= A[j, p] * A[j, p]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        A[j, j] = d
+        for i in range(j + 1, k):
+            s = A[i, j]
+            for p in range(j):
+                s -= A[i, p] * A[j, p]
+            A[i, j] = s / d
+    for c in range(r):
+        for i in range(k):                     # L y = b
+            s = B[i, c]
+            for p in range(i):
+                s -= A[i, p] * B[p, c]
+            B[i, c] = s / A[i, i]
+        for i in range(k - 1, -1, -1):         # L^T x = y
+            s = B[i, c]
+            for p in range(i + 1, k):
+                s -= A[p, i] * B[p, c]
+            B[i, c] = s / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def prepare(buf, qpos, qvel):
+    """Check the measurement in ``buf`` (MuJoCo order), normalise its quaternion in place and
+    copy it into ``qpos[3:]`` and ``qvel``. Returns 0, or 1 (a non-finite value) or 2 (zero-norm
+    quaternion) without touching qpos/qvel."""
+    for i in range(buf.size):
+        if not math.isfinite(buf[i]):
+            return 1
+    w, x, y, z = buf[0], buf[1], buf[2], buf[3]
+    nrm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not nrm > 1e-12:
+        return 2
+    if nrm != 1.0:
+        inv = 1.0 / nrm
+        buf[0], buf[1], buf[2], buf[3] = w * inv, x * inv, y * inv, z * inv
+    npos = qpos.size - 3
+    for i in range(npos):
+        qpos[3 + i] = buf[i]
+    for i in range(qvel.size):
+        qvel[i] = buf[npos + i]
+    return 0
+
+
+@njit(cache=True)
+def lu_solve(A, B):
+    """Solve ``A X = B`` in place by Gaussian elimination with partial pivoting (A (k, k) and B
+    (k, r) overwritten). Returns False if A is singular to working precision."""
+    k = A.shape[0]
+    r = B.shape[1]
+    for j in range(k):
+        p = j
+        for i in range(j + 1, k):
+            if abs(A[i, j]) > abs(A[p, j]):
+                p = i
+        if A[p, j] == 0.0:
+            return False
+        if p != j:
+            for c in range(k):
+                A[j, c], A[p, c] = A[p, c], A[j, c]
+            for c in range(r):
+                B[j, c], B[p, c] = B[p, c], B[j, c]
+        for i in range(j + 1, k):
+            f = A[i, j] / A[j, j]
+            for c in range(j, k):
+                A[i, c] -= f * A[j, c]
+            for c in range(r):
+                B[i, c] -= f * B[j, c]
+    for c in range(r):
+        for i in range(k - 1, -1, -1):
+            s = B[i, c]
+            for p in range(i + 1, k):
+                s -= A[i, p] * B[p, c]
+            B[i, c] = s / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def sym_eig(S):
+    """Eigen-decomposition of a small symmetric matrix S (k, k) by cyclic Jacobi rotations.
+
+    Returns ``(w, V)``: eigenvalues (k,, unordered) and orthonormal eigenvectors as columns of
+    V (k, k), ``S = V diag(w) V^T`` (to ~1e-15 relative). S is not modified."""
+    k = S.shape[0]
+    a = S.copy()
+    V = np.eye(k)
+    for _sweep in range(50):
+        off = 0.0
+        for p in range(k):
+            for q in range(p + 1, k):
+                off += a[p, q] * a[p, q]
+        tot = 0.0
+        for p in range(k):
+            tot += a[p, p] * a[p, p]
+        if off <= 1e-32 * tot:
+            break
+        for p in range(k):
+            for q in range(p + 1, k):
+                apq = a[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+                t = math.copysign(1.0, theta) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for i in range(k):              # a = J^T a J
+                    aip, aiq = a[i, p], a[i, q]
+                    a[i, p] = c * aip - s * aiq
+                    a[i, q] = s * aip + c * aiq
+                for i in range(k):
+                    api, aqi = a[p, i], a[q, i]
+                    a[p, i] = c * api - s * aqi
+                    a[q, i] = s * api + c * aqi
+                for i in range(k):
+                    vip, viq = V[i, p], V[i, q]
+                    V[i, p] = c * vip - s * viq
+                    V[i, q] = s * vip + c * viq
+    w = np.empty(k)
+    for i in range(k):
+        w[i] = a[i, i]
+    return w, V
+
+
+@njit(cache=True)
+def _quintic(x):
+    x = min(max(x, 0.0), 1.0)
+    x2 = x * x
+    p = x2 * x * (10.0 + x * (-15.0 + 6.0 * x))
+    dp = x2 * (30.0 + x * (-60.0 + 30.0 * x))
+    ddp = x * (60.0 + x * (-180.0 + 120.0 * x))
+    return p, dp, ddp
+
+
+@njit(cache=True)
+def coupling_solve(Mc, ip):
+    """Permuted ``[M | c]`` and the coupling: returns ``(P, cp, J_c, g_c)``.
+
+    ``P`` (nv, nv) is M with rows and columns in the order ``[u, a]``, ``cp`` (nv,) c in that
+    order; ``M_uu X = [M_ua | c_u]`` is solved by Cholesky, ``J_c = -X[:, :n_a]`` (n_u, n_a),
+    ``g_c = -X[:, n_a]`` (n_u,).
+    """
+    nv, nu, na = ip[I_NV], ip[I_NU], ip[I_NA]
+    nn = nv * nv
+    P = np.empty((nv, nv))
+    cp = np.empty(nv)
+    for r in range(nv):
+        pr = ip[I_HDR + r]
+        cp[r] = Mc[nn + pr]
+        for c in range(nv):
+            P[r, c] = Mc[pr * nv + ip[I_HDR + c]]
+    L = P[:nu, :nu].copy()
+    X = np.empty((nu, na + 1))
+    for r in range(nu):
+        for c in range(na):
+            X[r, c] = P[r, nu + c]
+        X[r, na] = cp[r]
+    if not chol_solve(L, X):          # cannot happen for an SPD M; a general solve then
+        for r in range(nu):
+            for c in range(na):
+                X[r, c] = P[r, nu + c]
+            X[r, na] = cp[r]
+        lu_solve(P[:nu, :nu].copy(), X)
+    Jc = np.empty((nu, na))
+    gc = np.empty(nu)
+    for r in range(nu):
+        for c in range(na):
+            Jc[r, c] = -X[r, c]
+        gc[r] = -X[r, na]
+    return P, cp, Jc, gc
+
+
+@njit(cache=True)
+def damped_pinv_step(A, b, cmd, z, sigma_0, lam2_max):
+    """``theta_dd = z + A^T (A A^T + lambda^2 I)^-1 (cmd - b - A z)`` (n_a,) with the damping
+    ``lambda^2 = lam2_max (1 - sigma_min^2 / sigma_0^2)`` while ``sigma_min(A) < sigma_0``, else 0.
+
+    Returns ``(theta_dd, sigma_min, lambda)``. If the undamped ``A A^T`` is exactly singular
+    (``lam2_max = 0``) the least-squares minimum-norm solution is used, as numpy's ``lstsq``
+    (eigenvalues below ``m eps w_max`` are dropped)."""
+    m, na = A.shape
+    AAt = np.empty((m, m))
+    rr = np.empty((m, 1))
+    for i in range(m):
+        for k in range(m):
+            s = 0.0
+            for c in range(na):
+                s += A[i, c] * A[k, c]
+            AAt[i, k] = s
+        az_ = 0.0
+        for c in range(na):
+            az_ += A[i, c] * z[c]
+        rr[i, 0] = (cmd[i] - az_) - b[i]
+    ew, EV = sym_eig(AAt)
+    lam_min = ew.min()
+    if lam_min < 0.0:
+        lam_min = 0.0
+    sig = math.sqrt(lam_min)
+    lam2 = 0.0
+    if sig < sigma_0:
+        lam2 = lam2_max * (1.0 - lam_min / (sigma_0 * sigma_0))
+        for i in range(m):
+            AAt[i, i] += lam2
+    x = rr.copy()
+    if not chol_solve(AAt.copy(), x):
+        cut = m * 2.220446049250313e-16 * max(ew.max(), 0.0)
+        for i in range(m):
+            x[i, 0] = 0.0
+        for c in range(m):
+            if ew[c] > cut:
+                proj = 0.0
+                for i in range(m):
+                    proj += EV[i, c] * rr[i, 0]
+                proj /= ew[c]
+                for i in range(m):
+                    x[i, 0] += EV[i, c] * proj
+    thdd = np.empty(na)
+    for c in range(na):
+        s = 0.0
+        for i in range(m):
+            s += A[i, c] * x[i, 0]
+        thdd[c] = s + z[c]
+    return thdd, sig, math.sqrt(lam2)
+
+
+@njit(cache=True)
+def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, b):
+    """One control step on the nominal ``M``, ``c`` in ``Mc`` (see the module docstring).
+
+    Parameters
+    ----------
+    t : float
+        Measurement time, s.
+    first : bool
+        True at the first advancing step (the s_dot estimate is 0 then).
+    advance : bool
+        True: the s/s_dot memory and the fuzzy parameters advance by one control step.
+
+    Writes ``out``, ``A``, ``b`` (and ``st``, ``theta``, ``xi`` when advancing / AFTSMC).
+    """
+    n, nv, nu, na = ip[I_N], ip[I_NV], ip[I_NU], ip[I_NA]
+    n_p, m, task, mode = ip[I_NP], ip[I_M], ip[I_TASK], ip[I_MODE]
+    o_act = I_HDR + nv
+    o_pas = o_act + na
+    # ---- 2. coupling
+    P, cp, Jc, gc = coupling_solve(Mc, ip)
+    # ---- 3. controlled variables and task map y_dd = A theta_dd_A + b
+    i_qd = 4 + n + 6
+    y = np.zeros(m)
+    yd = np.zeros(m)
+    for j in range(n_p):
+        pj = ip[o_pas + j]
+        for c in range(na):
+            A[j, c] = Jc[6 + j, c]
+        b[j] = gc[6 + j]
+        y[j] = meas[4 + pj]
+        yd[j] = meas[i_qd + pj]
+    if task == 2:
+        # attitude error quaternion q_e = conj(q_b0) (x) q_b (scalar >= 0), G, G_dot omega
+        aw, ax, ay, az = st[S_QB0], -st[S_QB0 + 1], -st[S_QB0 + 2], -st[S_QB0 + 3]
+        bw, bx, by, bz = meas[0], meas[1], meas[2], meas[3]
+        ew = aw * bw - ax * bx - ay * by - az * bz
+        ex = aw * bx + ax * bw + ay * bz - az * by
+        ey = aw * by - ax * bz + ay * bw + az * bx
+        ez = aw * bz + ax * by - ay * bx + az * bw
+        if ew < 0.0:
+            ew, ex, ey, ez = -ew, -ex, -ey, -ez
+        iw = 4 + n + 3
+        wx, wy, wz = meas[iw], meas[iw + 1], meas[iw + 2]
+        gx = ew * wx - ez * wy + ey * wz
+        gy = ez * wx + ew * wy - ex * wz
+        gz = -ey * wx + ex * wy + ew * wz
+        edw = -0.5 * (ex * wx + ey * wy + ez * wz)
+        edx, edy, edz = 0.5 * gx, 0.5 * gy, 0.5 * gz
+        h0 = edw * wx + (edy * wz - edz * wy)
+        h1 = edw * wy + (edz * wx - edx * wz)
+        h2 = edw * wz + (edx * wy - edy * wx)
+        # rows of G = [[ew, -ez, ey], [ez, ew, -ex], [-ey, ex, ew]]: A_att = G J_c[3:6], b_att = G g_c[3:6] + h
+        for r in range(3):
+            if r == 0:
+                g0, g1, g2, hr, yr_, ydr_ = ew, -ez, ey, h0, 2.0 * ex, gx
+            elif r == 1:
+                g0, g1, g2, hr, yr_, ydr_ = ez, ew, -ex, h1, 2.0 * ey, gy
+            else:
+                g0, g1, g2, hr, yr_, ydr_ = -ey, ex, ew, h2, 2.0 * ez, gz
+            for c in range(na):
+                A[n_p + r, c] = g0 * Jc[3, c] + g1 * Jc[4, c] + g2 * Jc[5, c]
+            b[n_p + r] = (g0 * gc[3] + g1 * gc[4] + g2 * gc[5]) + hr
+            y[n_p + r] = yr_
+            yd[n_p + r] = ydr_
+    # references
+    yr = np.zeros(m)
+    ydr = np.zeros(m)
+    yddr = np.zeros(m)
+    if task == 1:
+        for j in range(n_p):
+            yr[j] = ch[C_TARGET, j]
+    else:
+        T = fp[F_T]
+        p, dp, ddp = _quintic((t - st[S_T0]) / T)
+        vT, aT = dp / T, ddp / (T * T)
+        for j in range(n_p):
+            dy = ch[C_TARGET, j] - ch[C_Y0, j]
+            yr[j] = ch[C_Y0, j] + p * dy
+            ydr[j] = vT * dy
+            yddr[j] = aT * dy
+    # ---- 4. per-channel sliding law
+    r_pq = fp[F_R]
+    rm1 = r_pq - 1.0
+    e_min = fp[F_EMIN]
+    sd_a, inv_dt = fp[F_SDA], fp[F_INVDT]
+    o_s, o_sd, o_dh, o_e, o_ed = n, n + m, n + 2 * m, n + 3 * m, n + 4 * m
+    o_cmd = n + 5 * m + 3
+    o_th = o_cmd + m
+    s_mem, sd_mem = S_HDR, S_HDR + m
+    cmd = np.empty(m)
+    for j in range(m):
+        ej = y[j] - yr[j]
+        edj = yd[j] - ydr[j]
+        aej = abs(ej)
+        sj = edj + ch[C_ALPHA, j] * math.copysign(aej ** r_pq, ej)
+        if first:
+            sdj = 0.0
+        else:
+            sdj = st[sd_mem + j] + sd_a * ((sj - st[s_mem + j]) * inv_dt - st[sd_mem + j])
+        out[o_e + j] = ej
+        out[o_ed + j] = edj
+        out[o_s + j] = sj
+        out[o_sd + j] = sdj
+        if mode == MODE_BASELINE:
+            cmd[j] = yddr[j] - ch[C_KP, j] * ej - ch[C_KD, j] * edj
+        else:
+            eq = ch[C_ALPHAR, j] * (aej if aej > e_min else e_min) ** rm1 * edj
+            x = sj * ch[C_INVB, j]
+            x = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
+            cmd[j] = yddr[j] - eq - ch[C_ETA, j] * math.sin(_HALF_PI * x) - ch[C_K, j] * sj
+    if mode == MODE_AFTSMC:
+        # fuzzy basis: normalised Gaussian grades of s and s_dot, product inference
+        mu1 = np.empty(_N_SETS)
+        mu2 = np.empty(_N_SETS)
+        for j in range(m):
+            x1 = out[o_s + j] * ch[C_INVS, j]
+            x1 = 1.0 if x1 > 1.0 else (-1.0 if x1 < -1.0 else x1)
+            x2 = out[o_sd + j] * ch[C_INVSD, j]
+            x2 = 1.0 if x2 > 1.0 else (-1.0 if x2 < -1.0 else x2)
+            t1 = 0.0
+            t2 = 0.0
+            for i in range(_N_SETS):
+                c = -1.0 + i / 3.0
+                d1 = x1 - c
+                d2 = x2 - c
+                mu1[i] = math.exp(d1 * d1 * _NEG_INV2S2)
+                mu2[i] = math.exp(d2 * d2 * _NEG_INV2S2)
+                t1 += mu1[i]
+                t2 += mu2[i]
+            dh = 0.0
+            for i in range(_N_SETS):
+                a1 = mu1[i] / t1
+                for k in range(_N_SETS):
+                    v = a1 * (mu2[k] / t2)
+                    xi[j, _N_SETS * i + k] = v
+                    dh += theta[j, _N_SETS * i + k] * v
+            out[o_dh + j] = dh
+            cmd[j] -= dh
+    else:
+        for j in range(m):
+            out[o_dh + j] = 0.0
+    for j in range(m):
+        out[o_cmd + j] = cmd[j]
+    if advance:
+        for j in range(m):
+            st[s_mem + j] = out[o_s + j]
+            st[sd_mem + j] = out[o_sd + j]
+    # ---- 5. damped pseudo-inverse with null-space damping
+    #      theta_dd = z + A^T (A A^T + lambda^2 I)^-1 (y_dd_cmd - b - A z),  z = -K_n theta_dot_A
+    z = np.empty(na)
+    nk = -fp[F_KN]
+    knp = fp[F_KNP]
+    o_qa0 = S_HDR + 2 * m
+    for c in range(na):
+        ja = ip[o_act + c]
+        z[c] = meas[i_qd + ja] * nk
+        if knp > 0.0:
+            z[c] -= (meas[4 + ja] - st[o_qa0 + c]) * knp
+    thdd, sig, lam = damped_pinv_step(A, b, cmd, z, fp[F_SIG0], fp[F_LAM2MAX])
+    out[n + 5 * m + 1] = sig
+    out[n + 5 * m + 2] = lam
+    for c in range(na):
+        out[o_th + c] = thdd[c]
+    # ---- 6. nu_dot_u = J_c theta_dd + g_c ; tau_A = [M_au M_aa][nu_dot_u; theta_dd] + c_a
+    w = np.empty(nv)
+    for r in range(nu):
+        s = 0.0
+        for c in range(na):
+            s += Jc[r, c] * thdd[c]
+        w[r] = s + gc[r]
+    for c in range(na):
+        w[nu + c] = thdd[c]
+    nsat = 0
+    for i in range(na):
+        s = 0.0
+        for c in range(nv):
+            s += P[nu + i, c] * w[c]
+        v = s + cp[nu + i]
+        lim = fp[N_F + i]
+        if v > lim:
+            v = lim
+            nsat += 1
+        elif v < -lim:
+            v = -lim
+            nsat += 1
+        out[ip[o_act + i]] = v
+    out[n + 5 * m] = nsat
+    # adaptation (forward Euler over the coming control step) with projection |theta| <= theta_max
+    if advance and mode == MODE_AFTSMC:
+        for j in range(m):
+            g = ch[C_GDT, j] * out[o_s + j]
+            tmax = ch[C_TMAX, j]
+            for l in range(_N_SETS * _N_SETS):
+                v = theta[j, l] + g * xi[j, l]
+                theta[j, l] = tmax if v > tmax else (-tmax if v < -tmax else v)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the two entry points on a tiny synthetic system.
+
+    The FMU build calls this in the staged package so that the FMU ships numba's cache
+    (``__pycache__/kernel.*.nbi``/``.nbc``, keyed by the source's content hash and the CPU):
+    instantiating the FMU on a machine like the build machine then loads instead of compiling.
+    """
+    n, nv, na, n_p, m = 2, 8, 1, 1, 1
+    Mc = np.zeros(nv * nv + nv)
+    Mc[:nv * nv] = np.eye(nv).ravel()
+    meas = np.zeros(4 + n + nv)
+    meas[0] = 1.0
+    qpos, qvel = np.zeros(7 + n), np.zeros(nv)
+    ip = np.array([n, nv, 6 + n_p, na, n_p, m, 1, MODE_AFTSMC, 0, 1, 2, 3, 4, 5, 7, 6, 0, 1],
+                  dtype=np.int64)
+    fp = np.ones(N_F + na)
+    ch = np.ones((N_CH, m))
+    st = np.zeros(S_HDR + 2 * m + na)
+    theta, xi = np.zeros((m, 49)), np.zeros((m, 49))
+    out = np.zeros(out_layout(n, m, na)["size"])
+    prepare(meas, qpos, qvel)
+    control_law(0.0, True, True, Mc, meas, ip, fp, ch, st, theta, xi, out, np.zeros((m, na)),
+                np.zeros(m))
