@@ -5,8 +5,9 @@ process (the FMUs are built or taken from the content-hash cache first, and one 
 warms up extraction and imports; none of that is timed):
 
 * in process: ``verification.loop.run_inprocess`` (wall and CPU time);
-* co-simulated: ``verification.cosim.run_cosim`` (Gauss-Seidel; wall and CPU time, including
-  FMU instantiation and initialisation) with its profile: µs per macro step in the FMI exchange
+* co-simulated: ``verification.cosim.run_cosim`` (Gauss-Seidel, the compiled master; wall and
+  CPU time, including FMU instantiation and initialisation);
+* the same with ``profile=``: the Python master, timing µs per macro step in the FMI exchange
   calls (5 getReal/setReal/getInteger) and in each FMU's ``fmi2DoStep``;
 * the plant and controller objects alone, timed step by step in the order the FMUs run them
   (plant ``do_step`` + ``outputs_vector``; controller ``step`` + ``outputs_list``): the part of
@@ -75,20 +76,23 @@ def main(argv=None):
     steps = sc.n_steps
     load = Path("/proc/loadavg").read_text().split()[0] if Path("/proc/loadavg").exists() else "?"
 
-    best_in = best_co = (None, np.inf, np.inf)
+    best_in = best_co = best_pr = (None, np.inf, np.inf)
     prof = None
     for _ in range(max(1, a.repeat)):
         r = _timed(lambda: run_inprocess(sc))
         best_in = r if r[1] < best_in[1] else best_in
+        r = _timed(lambda: run_cosim(sc, fmus=pair))
+        best_co = r if r[1] < best_co[1] else best_co
         p = {}
         r = _timed(lambda: run_cosim(sc, fmus=pair, profile=p))
-        if r[1] < best_co[1]:
-            best_co, prof = r, p
+        if r[1] < best_pr[1]:
+            best_pr, prof = r, p
     ref, wall_in, cpu_in = best_in
     co, wall_co, cpu_co = best_co
+    wall_pr = best_pr[1]
     plant_us, ctrl_us = _split_inprocess(sc)
 
-    diff = max(co.max_abs_diff(ref).values())
+    diff = max(max(co.max_abs_diff(ref).values()), max(best_pr[0].max_abs_diff(ref).values()))
     per = {k: prof[k] / prof["steps"] * 1e6 for k in ("get", "set", "plant_step", "controller_step")}
     loop_us = sum(per.values())
     fmi_calls = per["get"] + per["set"]
@@ -104,8 +108,9 @@ def main(argv=None):
           f"CPU {cpu_co:7.2f} s ({sc.duration / cpu_co:5.1f}x real time per CPU s), "
           f"incl. instantiate/init")
     print(f"co-sim / in-process  {wall_co / wall_in:8.2f} wall   {cpu_co / cpu_in:5.2f} CPU")
-    print(f"max |co-sim - in-process| over every signal: {diff:.3g}")
-    print("us per macro step, co-simulated (wall):")
+    print(f"max |co-sim - in-process| over every signal (both masters): {diff:.3g}")
+    print(f"us per macro step, co-simulated by the profiled Python master ({wall_pr:.2f} s wall, "
+          f"{wall_pr / steps * 1e6:.1f} us/step; the compiled master above runs the same calls):")
     print(f"  FMI exchange calls (5 get/set: fmpy ctypes + pythonfmu)   {fmi_calls:7.1f}")
     print(f"  plant fmi2DoStep                                          {per['plant_step']:7.1f}"
           f"   = plant object {plant_us:6.1f} + FMI/wrapper {wrap_p:6.1f}")

@@ -90,3 +90,59 @@ def test_discard_during_stepping_ends_the_trace_with_the_reason(built):
     assert "fmi2DoStep" in tr.meta["status"]
     assert len(tr.t) < sc.n_steps + 1
     assert tr.finite()
+
+
+@pytest.mark.parametrize("scheme", ["gauss-seidel", "jacobi"])
+def test_compiled_master_equals_the_profiled_python_master(built, scheme):
+    """verification.stepper runs the same calls on the same buffers as the Python loop."""
+    sc = short_scenario(0.6)
+    fast = run_cosim(sc, fmus=_fmus(built), scheme=scheme)
+    prof = {}
+    slow = run_cosim(sc, fmus=_fmus(built), scheme=scheme, profile=prof)
+    assert prof["steps"] == sc.n_steps + 1
+    assert fast.meta["status"] == slow.meta["status"] == "ok"
+    assert np.array_equal(fast.t, slow.t)
+    assert max(fast.max_abs_diff(slow).values()) == 0.0
+
+
+def test_compiled_master_stops_like_the_python_master_on_discard(built):
+    sc = short_scenario(1.0, name="diverge", params={"eta": 0.3, "tau_max": 1e300, "k": 1e12})
+    fast = run_cosim(sc, fmus=_fmus(built))
+    slow = run_cosim(sc, fmus=_fmus(built), profile={})
+    assert fast.meta["status"] == slow.meta["status"] and len(fast.t) == len(slow.t)
+
+
+def test_compiled_master_records_a_warning_and_resumes(built, monkeypatch):
+    """An FMU call returning fmi2Warning (here the controller's doStep at t = 5 ms, through a
+    wrapper) is recorded and the run goes on from the next call: the trace is unchanged."""
+    import ctypes
+
+    from verification import stepper
+
+    real_function = stepper.function
+    hits = []
+
+    def function(fmu, name):
+        fn = real_function(fmu, name)
+        if name != "fmi2DoStep" or "Controller" not in fmu.modelIdentifier:
+            return fn
+
+        def warn_once(c, t, h, flag):
+            st = fn(c, t, h, flag)
+            if abs(t - 0.005) < 1e-12 and st == 0:
+                hits.append(t)
+                return 1
+            return st
+        function.keep.append(stepper.STEP(warn_once))
+        return function.keep[-1]
+
+    function.keep = []
+    monkeypatch.setattr(stepper, "function", function)
+    sc = short_scenario(0.05)
+    tr = run_cosim(sc, fmus=_fmus(built))
+    monkeypatch.undo()
+    ref = run_cosim(sc, fmus=_fmus(built))
+    assert hits == [0.005] and tr.meta["status"] == "ok"
+    assert max(tr.max_abs_diff(ref).values()) == 0.0
+    assert any("fmi2DoStep returned fmi2Warning" in w for w in tr.meta["fmu_warnings"])
+    assert ctypes.sizeof(ctypes.c_size_t) == ctypes.sizeof(ctypes.c_void_p)

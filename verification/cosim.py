@@ -140,6 +140,7 @@ class FmuInstance:
         self.name = name
         self.unzipdir, self.md, self.sha256 = _extract(self.path)
         self.logs: list = []            # (status, category, message)
+        self.log_count = np.zeros(1, dtype=np.int64)     # len(logs), readable by compiled code
         self.fatal = False
         self._alive = False
         self._vars = {v.name: v for v in self.md.modelVariables}
@@ -167,6 +168,7 @@ class FmuInstance:
         msg = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
         self.logs.append((int(status), cat, msg))
+        self.log_count[0] += 1
 
     def last_message(self, min_status: int = 1) -> str:
         """The most recent log message of at least ``min_status`` (one line), or ''."""
@@ -391,10 +393,10 @@ def _on_status(inst: FmuInstance, what: str, status: int, mark: int) -> None:
 def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, profile) -> Trace:
     """The stepping loop.
 
-    Hot path (one macro step = 5 FMI exchange calls and 2 doSteps): the fmi2 functions are
-    called as bare ctypes functions on precomputed value-reference arrays, and every value
-    buffer is a row of the trace arrays themselves (addresses computed once), so nothing is
-    allocated or copied per step except the measurement gather (one ``ndarray.take``).
+    One macro step = 5 FMI exchange calls and 2 doSteps on precomputed value-reference arrays;
+    every value buffer is a row of the trace arrays themselves. Without ``profile`` the steps run
+    in the compiled loop of :mod:`verification.stepper`; with it, in the Python loop below
+    (bare ctypes calls, timed per call class): the same calls on the same buffers.
     """
     h = float(sc.comm_step)
     N = sc.n_steps
@@ -463,9 +465,15 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     status = "ok"
     done = 0
     every = max(1, N // 100)
+    if profile is None:
+        status, done = _run_compiled(P, C, N, h, jacobi, p_vr, c_in.vr, c_vr, sat_vr, p_tau_vr,
+                                     prows, crows, srows, meas_idx, c_in.view, tau0, progress)
+        N_py = -1                        # (the Python loop below does not run)
+    else:
+        N_py = N
     tic = time.perf_counter if profile is not None else _no_clock
     t_get = t_set = t_ps = t_cs = 0.0
-    for k in range(N + 1):
+    for k in range(N_py + 1):
         t = k * h
         t_c.value = t
         prow_c.value = p_base + k * p_stride
@@ -547,6 +555,61 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
 
 def _no_clock() -> float:
     return 0.0
+
+
+def _run_compiled(P, C, N, h, jacobi, p_vr, c_in_vr, c_vr, sat_vr, p_tau_vr, prows, crows, srows,
+                  meas_idx, inbuf, tau0, progress):
+    """Steps 0..N in :func:`verification.stepper.run_steps`, in chunks of ~1 % (progress);
+    returns ``(status, done)`` as the Python loop. A Warning is recorded and the loop resumes at
+    the next call; Discard or worse at a doStep ends the run with the FMU's reason; at an exchange
+    call it raises :class:`FmiStatusError`."""
+    from . import stepper
+
+    fns = tuple(stepper.function(inst.fmu, name) for inst, name in (
+        (P, "fmi2GetReal"), (C, "fmi2SetReal"), (C, "fmi2DoStep"), (C, "fmi2GetReal"),
+        (C, "fmi2GetInteger"), (P, "fmi2SetReal"), (P, "fmi2DoStep")))
+    comps = np.array([int(P.c), int(C.c)], dtype=np.int64)
+    vrs = np.array([ctypes.addressof(a) for a in (p_vr, c_in_vr, c_vr, sat_vr, p_tau_vr)],
+                   dtype=np.int64)
+    meas_idx = np.ascontiguousarray(meas_idx, dtype=np.int64)
+    every = max(1, N // 100)
+    k, phase = 0, 0
+    while k <= N:
+        end = min(N + 1, k + every)
+        k, phase, st, mark = stepper.run_steps(k, phase, end, N, h, jacobi, fns, comps, vrs,
+                                               len(p_tau_vr), prows, crows, srows, meas_idx,
+                                               inbuf, tau0, _log_counts(P, C))
+        if phase == stepper.DONE:
+            phase = 0
+            if progress is not None:
+                progress(min(k, N), N)
+            continue
+        inst = P if phase in (0, 5, 6) else C
+        what = stepper.PHASES[phase].split(" ", 1)[1]
+        if st == 1:                                   # Warning: record, go on with the next call
+            inst.logs.append((1, "master", f"{what} returned fmi2Warning"))
+            phase += 1
+            if phase == stepper.DONE or (k == N and phase == 5):
+                k, phase = k + 1, 0
+            continue
+        try:
+            _on_status(inst, what, int(st), int(mark))
+        except FmiStatusError as exc:
+            if what != "fmi2DoStep":
+                raise
+            return _stop_reason(exc, k * h), (k + 1 if inst is P else k)
+    return "ok", N + 1
+
+
+def _log_counts(P, C) -> np.ndarray:
+    """One int64 array (2,) whose elements the instances' log callbacks advance."""
+    arr = getattr(P, "_pair_counts", None)
+    if arr is None or getattr(C, "_pair_counts", None) is not arr:
+        arr = np.array([P.log_count[0], C.log_count[0]], dtype=np.int64)
+        P.log_count = arr[0:1]
+        C.log_count = arr[1:2]
+        P._pair_counts = C._pair_counts = arr
+    return arr
 
 
 def _stop_reason(exc: "FmiStatusError", t: float) -> str:
