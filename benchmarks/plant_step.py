@@ -26,6 +26,9 @@ def main(n=20000):
     tau = np.linspace(-10, 10, 7)
 
     p = FreeFloatingPlant(cfg)
+    p.do_step(tau, 1e-3)          # load the compiled kernels (numba cache) before any timing
+    p.outputs()
+    p = FreeFloatingPlant(cfg)
     m, d = p.model, p.data
     d.qfrc_applied[6:] = tau
     t0 = time.perf_counter()

@@ -408,12 +408,13 @@ class SwingFailureController:
         self._st = np.zeros(K.S_HDR + 2 * m + n_a)
         self._q_a0_sl = slice(K.S_HDR + 2 * m, K.S_HDR + 2 * m + n_a)
         lay = self._layout = K.out_layout(n, m, n_a)
-        self._out = np.zeros(lay["size"])
+        self._out_buf = np.zeros(lay["size"] + 1)           # + one cell that stays 0 (padding)
+        self._out = self._out_buf[:lay["size"]]
+        self._out_maps = {}
         self._out_head = self._out[:lay["damping"].stop]      # tau .. damping (outputs_list)
         self._tau = self._out[lay["tau"]]
         self._A = np.zeros((m, n_a))
         self._bvec = np.zeros(m)
-        self._i_q = 4
         self._passive_idx = 4 + part.passive
         self._active_idx = 4 + part.active
 
@@ -596,6 +597,20 @@ class SwingFailureController:
         for j in range(5):
             out += vals[n + j * m:n + (j + 1) * m] + pad
         return out + vals[n + 5 * m:]
+
+    def outputs_into(self, dst, slots=None) -> None:
+        """Write the values of :meth:`outputs_list` into ``dst`` (float64 array of length
+        ``n + 5 slots + 3``) with one gather, no list (the FMU's output block)."""
+        slots = self.m if slots is None or slots < self.m else int(slots)
+        idx = self._out_maps.get(slots)
+        if idx is None:
+            n, m, zero = self.n, self.m, self._layout["size"]
+            parts = [np.arange(n)]
+            for j in range(5):
+                parts += [n + j * m + np.arange(m), np.full(slots - m, zero)]
+            parts.append(n + 5 * m + np.arange(3))
+            idx = self._out_maps[slots] = np.concatenate(parts).astype(np.intp)
+        self._out_buf.take(idx, out=dst)
 
     @property
     def commanded_acceleration(self) -> np.ndarray:

@@ -46,7 +46,7 @@ import pkgutil
 from pathlib import Path
 
 import controller_fmu as _ctrl_pkg
-from controller_fmu import ControllerConfig, SwingFailureController
+from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 
 # Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs of a
 # process share sys.modules, and the folder the package was first imported from (possibly
@@ -276,6 +276,7 @@ class SwingFailureController_FMU(Fmi2Slave):
         self._out_block = slice(self._slices["tau"].start, self._slices["damping"].stop)
         self._real_out = self._real[self._out_block]
         self._sat_vr = self._slices["saturated"].start
+        self._sat_pos = self._sat_vr - self._out_block.start
         assert self._sat_vr - self._out_block.start == N_JOINTS + 5 * J_MAX
         self._idx_cache = {}
         self._ctrl = None
@@ -462,24 +463,28 @@ class SwingFailureController_FMU(Fmi2Slave):
         if abs(h - self._h) > 1e-9 * self._h:
             return self._discard(t, f"communication step {h!r} s differs from control_step = "
                                  f"{self._h!r} s (a sampled controller); the step was not taken")
-        if not _all_finite(self._real_in):
-            bad = [r["name"] for r in self._vars if r["causality"] == "input"
-                   and not math.isfinite(self._real[r["vr"]])]
-            return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
         target = self._real_target.tolist()
         if target != self._target_applied:       # (a NaN never compares equal)
             if not all(math.isfinite(v) for v in target):
                 return self._discard(t, "non-finite target; the step was not taken")
             ctrl.set_target(np.array(target))
             self._target_applied = target
-        # the controller copies the measurements into its own buffer at once
-        tau = ctrl.step(t, *self._meas)
-        if not _all_finite(tau):
+        # the controller copies the measurements into its own buffer at once; it rejects a
+        # non-finite one before touching any state
+        try:
+            ctrl.step(t, *self._meas)
+        except ControllerError:
+            if _all_finite(self._real_in):
+                raise
+            bad = [r["name"] for r in self._vars if r["causality"] == "input"
+                   and not math.isfinite(self._real[r["vr"]])]
+            return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
+        out = self._real_out
+        ctrl.outputs_into(out, J_MAX)            # tau .. damping, the layout of the block
+        if not _all_finite(out):
             self._failed = f"non-finite torque computed at t={t!r} s; the instance is unusable"
             return self._discard(t, self._failed)
-        vals = ctrl.outputs_list(J_MAX)          # tau .. damping, the layout of the block
-        self._real_out[:] = vals
-        self._other[self._sat_vr] = int(vals[self._sat_vr - self._out_block.start])
+        self._other[self._sat_vr] = int(out[self._sat_pos])
         return True
 
     def _discard(self, t: float, reason: str) -> bool:

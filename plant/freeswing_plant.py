@@ -45,7 +45,7 @@ import pkgutil
 from pathlib import Path
 
 import plant as _plant_pkg
-from plant import DEFAULT_Q0, FreeFloatingPlant, PlantConfig, describe_model
+from plant import DEFAULT_Q0, FreeFloatingPlant, PlantConfig, PlantError, describe_model
 
 # Import every submodule now: all FMUs of a process share sys.modules, and the folder the
 # package was first imported from (possibly another FMU's extraction folder) can be gone later.
@@ -430,10 +430,6 @@ class FreeFloatingManipulator(Fmi2Slave):
         if self._plant is None or self._failed:
             return self._discard(t, self._failed or "the FMU is not initialised "
                                  "(exitInitializationMode did not succeed)")
-        if not _all_finite(self._real_in):
-            bad = [r["name"] for r in self._vars if r["base"] in ("tau", "tau_ext")
-                   and not math.isfinite(self._real[r["vr"]])]
-            return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
         hv = self._h_valid
         if hv is not None and hv[0] == h:
             nsub = hv[1]
@@ -447,8 +443,16 @@ class FreeFloatingManipulator(Fmi2Slave):
         if abs(t - t_plant) > 1e-6 * self._step + 1e-12 * abs(t):
             return self._discard(t, f"communication point t={t!r} s does not match the plant "
                                  f"time {t_plant!r} s; the step was not taken")
-        # the plant copies the torques at once (no aliasing with the variable array)
-        self._plant.do_step(self._real_tau, nsub * self._step, tau_ext=self._real_tau_ext)
+        # the plant copies the torques at once (no aliasing with the variable array) and rejects
+        # non-finite ones before it steps
+        try:
+            self._plant.do_step(self._real_tau, nsub * self._step, tau_ext=self._real_tau_ext)
+        except PlantError:
+            if _all_finite(self._real_in):
+                raise
+            bad = [r["name"] for r in self._vars if r["base"] in ("tau", "tau_ext")
+                   and not math.isfinite(self._real[r["vr"]])]
+            return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
         if not self._publish():
             self._failed = (f"non-finite plant state after the step from t={t!r} s "
                             "(numerical blow-up); the instance is unusable")

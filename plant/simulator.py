@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 import mujoco
 import numpy as np
 
+from . import kernel as _K
 from .attitude import quat_normalize
 from .disturbance import SinusoidalDisturbance
 from .errors import PlantError
@@ -227,10 +228,16 @@ class FreeFloatingPlant:
         self._neg_damp = [-float(x) for x in cfg.passive_damping]
         self._dist = SinusoidalDisturbance(cfg.dist_amplitude, cfg.dist_frequency,
                                            cfg.dist_phase, cfg.dist_bias)
-        self._wave = np.zeros(n)
+        self._jp = np.zeros((_K.N_JP, n))          # per-joint parameters of the torque kernel
+        self._jp[_K.J_OMEGA] = self._dist.omega
+        self._jp[_K.J_PHASE] = self._dist.phase
+        self._jp[_K.J_AMP] = self._dist.amplitude
+        self._jp[_K.J_NEGDAMP] = self._neg_damp
         self._q0 = np.array(cfg.q0, dtype=float)
         self._qd0 = np.array(cfg.qd0, dtype=float)
         self._base_cmd = np.zeros(n)      # tau_cmd + tau_ext + bias over one do_step
+        self._zero_n = np.zeros(n)
+        self._bias = np.array(self._dist.bias)
         sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "eef")
         self._eef_site = sid if sid >= 0 else None
         self._eef_body = model.nbody - 1
@@ -261,10 +268,9 @@ class FreeFloatingPlant:
         d.qvel[:6] = 0.0
         d.time = 0.0
         self._quat0 = quat_normalize(d.qpos[3:7].copy())
-        self._quat0c = tuple((self._quat0 * np.array([1.0, -1.0, -1.0, -1.0])).tolist())
+        self._quat0c = self._quat0 * np.array([1.0, -1.0, -1.0, -1.0])
         self._kinematics()
         self._com0 = d.subtree_com[1].copy()
-        self._com0_l = tuple(self._com0.tolist())
         self._total_mass = float(m.body_subtreemass[1])
         self._update_failed(0)
         # tau_applied before any step: what zero command would apply at t = 0
@@ -317,30 +323,15 @@ class FreeFloatingPlant:
                 failed.append(i)
             elif nxt is None or kf < nxt:
                 nxt = kf
-        self._failed_damped = [(i, self._neg_damp[i]) for i in failed if self._neg_damp[i] != 0.0]
-        self._failed_free = failed if not self._failed_damped else \
-            [i for i in failed if self._neg_damp[i] == 0.0]
+        mode = self._jp[_K.J_MODE]
+        mode[:] = 0.0
+        for i in failed:
+            mode[i] = 2.0 if self._neg_damp[i] != 0.0 else 1.0
         self._next_change = nxt if nxt is not None else _NEVER
 
     def _apply_tau(self, k):
         """Write the torque of internal step k (starting at t = k * step_size) into qfrc_applied."""
-        qfrc = self._qfrc_arm
-        dist = self._dist
-        if dist.has_wave:
-            w = self._wave
-            np.multiply(dist.omega, k * self._h, out=w)
-            w += dist.phase
-            np.sin(w, out=w)
-            w *= dist.amplitude
-            np.add(self._base_cmd, w, out=qfrc)
-        else:
-            qfrc[:] = self._base_cmd
-        for i in self._failed_free:
-            qfrc[i] = 0.0
-        if self._failed_damped:
-            qd = self._qvel_arm
-            for i, nd in self._failed_damped:
-                qfrc[i] = nd * qd[i]          # -d_i * qd_i
+        _K.joint_torque(k * self._h, self._base_cmd, self._jp, self._qvel_arm, self._qfrc_arm)
 
     def _n_internal(self, h):
         if isinstance(h, bool):
@@ -357,7 +348,7 @@ class FreeFloatingPlant:
         return N
 
     def _torque_arg(self, name, value):
-        a = np.asarray(value, dtype=float)
+        a = np.ascontiguousarray(value, dtype=float)
         if a.shape != (self.n,):
             raise PlantError(f"{name}: must have shape ({self.n},) N.m, got {a.shape}")
         return a
@@ -384,22 +375,18 @@ class FreeFloatingPlant:
         else:
             N = self._n_internal(h)
             self._last_h, self._last_n = float(h), N
-        base = self._base_cmd
-        np.add(self._torque_arg("tau_cmd", tau_cmd), self._dist.bias, out=base)
-        if tau_ext is not None:
-            base += self._torque_arg("tau_ext", tau_ext)
-        # screen with one dot product (finite unless an element is not, or squares overflow);
-        # the test that decides is the sum, as before
-        if not math.isfinite(base.dot(base)) and not math.isfinite(base.sum()):
+        ext = self._zero_n if tau_ext is None else self._torque_arg("tau_ext", tau_ext)
+        # (on a non-finite torque base_cmd is partly written: harmless, the next step rewrites it)
+        if not _K.command(self._torque_arg("tau_cmd", tau_cmd), ext, self._bias, self._base_cmd):
             raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
         m, d, hs = self.model, self.data, self._h
-        step = mujoco.mj_step
-        apply = self._apply_tau
+        step, torque = mujoco.mj_step, _K.joint_torque
+        base, jp, qd, qfrc = self._base_cmd, self._jp, self._qvel_arm, self._qfrc_arm
         k = self._k
         for _ in range(N):
             if k >= self._next_change:
                 self._update_failed(k)
-            apply(k)
+            torque(k * hs, base, jp, qd, qfrc)
             step(m, d)
             k += 1
         d.time = k * hs                  # time from the integer counter, not accumulated
@@ -411,19 +398,11 @@ class FreeFloatingPlant:
 
     # ------------------------------------------------------------------ outputs
     def _init_output_layout(self):
-        """Persistent views of every output source, in :data:`OUTPUT_NAMES` order, so that one
-        ``np.concatenate`` fills the output vector; the computed outputs (normalised quaternion,
-        attitude error, momenta) live in ``self._derived`` (13 values)."""
+        """Persistent views of MuJoCo's arrays that :func:`plant.kernel.publish` reads."""
         d = self.data
-        self._derived = np.zeros(13)        # base_quat (4), base_att_err (3), P (3), L (3)
-        dv = self._derived
         eef = d.site_xpos[self._eef_site] if self._eef_site is not None else d.xpos[self._eef_body]
-        self._out_parts = (self._qpos_arm, self._qvel_arm, d.qpos[0:3], d.qvel[0:3], dv[0:4],
-                           d.qvel[3:6], dv[4:7], eef, self._qfrc_arm, dv[7:10], dv[10:13])
-        self._quat_view = d.qpos[3:7]
-        self._sub_com = d.subtree_com[1]
-        self._sub_linvel = d.subtree_linvel[1]
-        self._sub_angmom = d.subtree_angmom[1]
+        self._pub_src = (d.qpos, d.qvel, eef, self._qfrc_arm, d.subtree_com[1],
+                         d.subtree_linvel[1], d.subtree_angmom[1])
         sizes = output_sizes(self.n)
         self.n_outputs = sum(sizes)
         starts = np.concatenate([[0], np.cumsum(sizes)]).tolist()
@@ -437,28 +416,12 @@ class FreeFloatingPlant:
         mujoco.mj_comVel(m, d)
         mujoco.mj_subtreeVel(m, d)
 
-    def _momentum_floats(self):
-        """(px, py, pz, Lx, Ly, Lz) as Python floats (kinematics must be current)."""
-        M = self._total_mass
-        vx, vy, vz = self._sub_linvel.tolist()
-        px, py, pz = M * vx, M * vy, M * vz
-        cx, cy, cz = self._sub_com.tolist()
-        ox, oy, oz = self._com0_l
-        cx, cy, cz = cx - ox, cy - oy, cz - oz
-        lx, ly, lz = self._sub_angmom.tolist()
-        return px, py, pz, lx + cy * pz - cz * py, ly + cz * px - cx * pz, lz + cx * py - cy * px
-
-    def _momentum(self):
-        v = self._momentum_floats()
-        return np.array(v[:3]), np.array(v[3:])
-
     def momentum(self):
         """Total linear (kg·m/s) and angular (kg·m²/s, about the initial system COM) momentum,
         inertial frame, at the current state: tuple of two (3,) arrays."""
-        if not self._outputs_valid:
-            self._kinematics()
-            self._outputs_valid = True
-        return self._momentum()
+        y = self.outputs_vector()
+        sl = self.output_slices
+        return y[sl["momentum_lin"]].copy(), y[sl["momentum_ang"]].copy()
 
     def system_com(self):
         """Current system centre of mass, inertial frame, m, (3,)."""
@@ -485,14 +448,10 @@ class FreeFloatingPlant:
         if not self._outputs_valid:
             self._kinematics()
             self._outputs_valid = True
-        w, x, y, z = self._quat_view.tolist()
-        inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-        w, x, y, z = w * inv, x * inv, y * inv, z * inv
-        self._derived[:] = (w, x, y, z, *_rel_rotvec(self._quat0c, w, x, y, z),
-                            *self._momentum_floats())
         if out is None:
             out = np.empty(self.n_outputs)
-        return np.concatenate(self._out_parts, out=out)
+        _K.publish(*self._pub_src, self._quat0c, self._com0, self._total_mass, out)
+        return out
 
     def outputs(self):
         """Plant outputs at the current time (architecture.md §3), as a dict of fresh arrays.
@@ -509,21 +468,3 @@ class FreeFloatingPlant:
         """
         v = self.outputs_vector()
         return {name: v[sl] for name, sl in self.output_slices.items()}
-
-
-def _rel_rotvec(q0c, w, x, y, z):
-    """Rotation vector of conj(q0) ⊗ q as three floats (scalar math; same formulas as
-    attitude.attitude_error)."""
-    aw, ax, ay, az = q0c
-    rw = aw * w - ax * x - ay * y - az * z
-    rx = aw * x + w * ax + (ay * z - az * y)
-    ry = aw * y + w * ay + (az * x - ax * z)
-    rz = aw * z + w * az + (ax * y - ay * x)
-    if rw < 0.0:
-        rw, rx, ry, rz = -rw, -rx, -ry, -rz
-    s = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if s < 1e-8:
-        scale = 2.0 / rw if rw != 0.0 else 2.0
-    else:
-        scale = 2.0 * math.atan2(s, rw) / s
-    return rx * scale, ry * scale, rz * scale

@@ -108,14 +108,12 @@ def test_documentation_and_bundled_package(built, model):
         assert f"resources/{spec.entry}.py" in names
         assert f"resources/{spec.package}/__init__.py" in names
         assert f"resources/{spec.package}/models/ssrms7.xml" in names
-        # no byte code; the controller ships numba's cache of its kernel (content-hash keyed)
+        # no byte code; each FMU ships numba's cache of its package's kernel (content-hash keyed)
         cached = [n for n in names if "__pycache__" in n]
-        assert all(n.endswith((".nbi", ".nbc")) for n in cached)
-        if spec.kind == "controller":
-            assert any(n.startswith(f"resources/{spec.package}/__pycache__/kernel.control_law")
-                       for n in cached) and "numba" in deps
-        else:
-            assert not cached
+        assert cached and all(n.endswith((".nbi", ".nbc")) for n in cached)
+        entry = "control_law" if spec.kind == "controller" else "publish"
+        assert any(n.startswith(f"resources/{spec.package}/__pycache__/kernel.{entry}")
+                   for n in cached) and "numba" in deps
         assert f"extra/reference/{model}_ref.csv" in names
         assert "documentation/licenses/LICENSE.txt" in names
         bundled_mjcf = z.read(f"resources/{spec.package}/models/ssrms7.xml")

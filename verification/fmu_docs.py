@@ -199,12 +199,15 @@ def index_html(kind: str, variables: list, info: dict, version: str, mjcf=None) 
             f"{html.escape(version)}.</p></body></html>\n")
 
 
-_CONTROLLER_DEPS = """* scipy (>= 1.11) and python-control (>= 0.10) (baseline LQR design, linear algebra);
-* numba (>= 0.61): the control law is one compiled kernel (resources/controller_fmu/kernel.py).
-  The FMU carries numba's cache of it (resources/controller_fmu/__pycache__/*.nbi, *.nbc),
-  valid for the numba version and the CPU of the build machine; elsewhere the kernel is compiled
-  at the first step of the first instance in a process (~8 s) and cached next to the extracted
-  source when that folder is writable."""
+_CONTROLLER_DEPS = "* scipy (>= 1.11) and python-control (>= 0.10) (baseline LQR design)."
+
+
+def _numba_note(pkg: str, what: str) -> str:
+    return f"""* numba (>= 0.61): {what} is compiled
+  (resources/{pkg}/kernel.py). The FMU carries numba's cache of it
+  (resources/{pkg}/__pycache__/*.nbi, *.nbc), valid for the numba version and the CPU of
+  the build machine; elsewhere the kernel is compiled at the first step of the first instance
+  in a process (seconds) and cached next to the extracted source when that folder is writable."""
 
 
 def external_dependencies(kind: str) -> str:
@@ -223,7 +226,7 @@ needs, installed in that interpreter:
 * numpy (>= 1.26);
 * mujoco (>= 3.2), the MuJoCo physics engine and its Python bindings
   {"(plant dynamics)" if kind == "plant" else "(nominal model of the controller)"};
-{_CONTROLLER_DEPS if kind != "plant" else ""}
+{_numba_note(pkg, "the control law after M(q), c(q, nu)" if kind != "plant" else "the torque and output arithmetic around MuJoCo's step")}{"" if kind == "plant" else chr(10) + _CONTROLLER_DEPS}
 
 Hosts that are Python processes (fmpy, libcosimpy, the freeswing master) provide the interpreter
 already. A host that is not a Python process on Linux must load libpython into the process before
@@ -231,7 +234,7 @@ it loads this FMU, e.g.
 
     LD_PRELOAD=/usr/lib/x86_64-linux-gnu/libpython3.11.so.1.0 some-fmi-tool ...
 
-(use the libpython3.x.so of the interpreter whose site-packages hold numpy and mujoco; set
+(use the libpython3.x.so of the interpreter whose site-packages hold numpy, mujoco and numba; set
 PYTHONHOME / PYTHONPATH if that interpreter is not the default one). On Windows the python3x.dll
 of that interpreter must be on the DLL search path.
 

@@ -141,7 +141,7 @@ def patch_model_description(xml_bytes: bytes, variables: list, info: dict, *, ve
     })
     ET.SubElement(root, "CoSimulation", {
         "modelIdentifier": ident,
-        "needsExecutionTool": "true",          # a CPython with numpy and mujoco (see documentation)
+        "needsExecutionTool": "true",          # a CPython with numpy, mujoco and numba (see documentation)
         "canHandleVariableCommunicationStepSize": _num(bool(info["canHandleVariableCommunicationStepSize"])),
         "canInterpolateInputs": "false",
         "maxOutputDerivativeOrder": "0",
