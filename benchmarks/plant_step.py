@@ -58,11 +58,27 @@ def main(n=20000):
         p.outputs_vector(vec)
     outv = (time.perf_counter() - t0) / (n // 10) * 1e6
 
+    pair = {}
+    for label, c_api in (("C API", True), ("bindings", False)):
+        p = FreeFloatingPlant(cfg)
+        if not c_api:
+            p._cfns = None                # MuJoCo through its Python bindings (the fallback)
+        elif p._cfns is None:
+            continue
+        t0 = time.perf_counter()
+        for _ in range(n):
+            p.do_step(tau, 1e-3)
+            p.outputs_vector(vec)
+        pair[label] = (time.perf_counter() - t0) / n * 1e6
+
     print(f"bare mujoco.mj_step (RK4, 1 ms)     : {bare:7.2f} us/step")
     print(f"FreeFloatingPlant.do_step(h=1 ms)   : {one:7.2f} us/step   ratio to bare {one / bare:5.2f}")
     print(f"FreeFloatingPlant.do_step(h=10 ms)  : {ten:7.2f} us/step   ratio to bare {ten / bare:5.2f}")
     print(f"FreeFloatingPlant.outputs()         : {outs:7.2f} us/call")
     print(f"FreeFloatingPlant.outputs_vector()  : {outv:7.2f} us/call   (what the FMU and the loop use)")
+    for label, v in pair.items():
+        print(f"do_step(1 ms) + outputs_vector, MuJoCo via {label:8s}: {v:7.2f} us   "
+              f"ratio to bare {v / bare:5.2f}")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from . import kernel as K
+from .mjcapi import ADDRESSES as _MJC
 from .errors import ControllerError
 from .fuzzy import FuzzyEstimator
 from .nominal import NominalModel, Partition
@@ -406,7 +407,6 @@ class SwingFailureController:
             self._theta = self._xi = np.zeros((m, 49))
         self._ip, self._fp, self._ch = ip, fp, ch
         self._st = np.zeros(K.S_HDR + 2 * m + n_a)
-        self._q_a0_sl = slice(K.S_HDR + 2 * m, K.S_HDR + 2 * m + n_a)
         lay = self._layout = K.out_layout(n, m, n_a)
         self._out_buf = np.zeros(lay["size"] + 1)           # + one cell that stays 0 (padding)
         self._out = self._out_buf[:lay["size"]]
@@ -415,8 +415,9 @@ class SwingFailureController:
         self._tau = self._out[lay["tau"]]
         self._A = np.zeros((m, n_a))
         self._bvec = np.zeros(m)
-        self._passive_idx = 4 + part.passive
-        self._active_idx = 4 + part.active
+        # MuJoCo's C functions for the one-call step (None: through the bindings)
+        self._cfns = _MJC
+        self._m_addr, self._d_addr = self.nominal.model._address, self.nominal.data._address
 
     def reset(self):
         """Back to the state before the first step (references unlatched, fuzzy re-initialised)."""
@@ -520,31 +521,31 @@ class SwingFailureController:
         except (ValueError, TypeError):
             raise self._measurement_error(t, q, qd, base_quat, base_omega, base_vel) from None
         nom = self.nominal
-        code = K.prepare(buf, nom._qpos, nom._qvel) if math.isfinite(t) else 1
+        adv = advance is True or bool(advance)
+        first = self._steps == 0
+        do_latch = not self._started
+        if not math.isfinite(t):
+            code = 1
+        elif self._cfns is not None:     # one call: MuJoCo through its C functions
+            code = K.full_step(self._cfns, self._m_addr, self._d_addr, t, first, adv, do_latch,
+                               not self._target_latched, nom._qpos, nom._qvel, nom._Mc, buf,
+                               self._ip, self._fp, self._ch, self._st, self._theta, self._xi,
+                               self._out, self._A, self._bvec)
+        else:                            # MuJoCo through its Python bindings
+            code = K.prepare(buf, nom._qpos, nom._qvel)
+            if not code:
+                if do_latch:
+                    K.latch(t, buf, self._ip, self._ch, self._st, not self._target_latched)
+                nom.compute()
+                K.control_law(t, first, adv, nom._Mc, buf, self._ip, self._fp, self._ch,
+                              self._st, self._theta, self._xi, self._out, self._A, self._bvec)
         if code:
             raise self._measurement_error(t, q, qd, base_quat, base_omega, base_vel, code)
-        if not self._started:
-            self._latch(t)
-        nom.compute()
-        K.control_law(t, self._steps == 0, advance is True or bool(advance), nom._Mc, buf,
-                      self._ip, self._fp, self._ch, self._st, self._theta, self._xi, self._out,
-                      self._A, self._bvec)
-        if advance:
+        if do_latch:
+            self._started = self._target_latched = True
+        if adv:
             self._steps += 1
         return self._tau.copy()
-
-    def _latch(self, t: float) -> None:
-        """First step: latch t0, the base attitude, the passive start angles (the task-2 quintic's
-        start, and the target when none is given) and the active start angles (K_np)."""
-        buf, st, ch, n_p = self._meas, self._st, self._ch, self._n_p
-        self._started = True
-        st[K.S_T0] = t
-        st[K.S_QB0:K.S_QB0 + 4] = buf[:4]
-        ch[K.C_Y0, :n_p] = buf[self._passive_idx]
-        st[self._q_a0_sl] = buf[self._active_idx]
-        if not self._target_latched:
-            ch[K.C_TARGET, :n_p] = ch[K.C_Y0, :n_p]
-            self._target_latched = True
 
     # --------------------------------------------------------------- outputs
     def _o(self, name: str) -> np.ndarray:

@@ -33,7 +33,10 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["control_law", "coupling_solve", "warm_up", "damped_pinv_step", "prepare", "chol_solve", "lu_solve", "sym_eig", "out_layout",
+from .mjcapi import (I_COMPOS, I_COMVEL, I_CRB, I_FULLM, I_KINEMATICS, I_RNE, call_full_m, call_md,
+                     call_rne)
+
+__all__ = ["control_law", "full_step", "latch", "coupling_solve", "warm_up", "damped_pinv_step", "prepare", "chol_solve", "lu_solve", "sym_eig", "out_layout",
            "I_N", "I_NV", "I_NU", "I_NA", "I_NP", "I_M", "I_TASK", "I_MODE", "I_HDR",
            "F_R", "F_EMIN", "F_SDA", "F_INVDT", "F_KN", "F_KNP", "F_SIG0",
            "F_LAM2MAX", "F_T", "N_F",
@@ -206,6 +209,25 @@ def sym_eig(S):
     for i in range(k):
         w[i] = a[i, i]
     return w, V
+
+
+@njit(cache=True)
+def latch(t, meas, ip, ch, st, set_target):
+    """First step: latch t0, the base attitude, the passive start angles (the task-2 quintic's
+    start; also the target when ``set_target``) and the active start angles (K_np)."""
+    n, nv, na, n_p = ip[I_N], ip[I_NV], ip[I_NA], ip[I_NP]
+    o_act = I_HDR + nv
+    o_pas = o_act + na
+    st[S_T0] = t
+    for i in range(4):
+        st[S_QB0 + i] = meas[i]
+    for j in range(n_p):
+        ch[C_Y0, j] = meas[4 + ip[o_pas + j]]
+        if set_target:
+            ch[C_TARGET, j] = ch[C_Y0, j]
+    o_qa0 = S_HDR + 2 * ip[I_M]
+    for c in range(na):
+        st[o_qa0 + c] = meas[4 + ip[o_act + c]]
 
 
 @njit(cache=True)
@@ -528,5 +550,37 @@ def warm_up() -> None:
     theta, xi = np.zeros((m, 49)), np.zeros((m, 49))
     out = np.zeros(out_layout(n, m, na)["size"])
     prepare(meas, qpos, qvel)
+    latch(0.0, meas, ip, ch, st, True)
     control_law(0.0, True, True, Mc, meas, ip, fp, ch, st, theta, xi, out, np.zeros((m, na)),
                 np.zeros(m))
+    from .mjcapi import ADDRESSES
+    if ADDRESSES is not None:      # compile only: a NaN measurement returns before any call
+        meas[0] = np.nan
+        full_step(ADDRESSES, 0, 0, 0.0, True, True, True, True, qpos, qvel, Mc, meas, ip, fp, ch,
+                  st, theta, xi, out, np.zeros((m, na)), np.zeros(m))
+
+
+@njit(cache=True)
+def full_step(fa, m, d, t, first, advance, do_latch, set_target, qpos, qvel, Mc, meas, ip, fp, ch,
+              st, theta, xi, out, A, b):
+    """One whole control step in one call: :func:`prepare`, :func:`latch` (if ``do_latch``),
+    MuJoCo's nominal ``M(q)``, ``c(q, nu)`` through its C functions (``fa``: the addresses of
+    ``mjcapi.ADDRESSES``; ``m``, ``d`` the raw ``mjModel*``/``mjData*`` of the nominal model whose
+    ``qpos``/``qvel`` arrays are given) into ``Mc``, then :func:`control_law`.
+
+    Returns the code of :func:`prepare` (0: the step was taken; else nothing changed)."""
+    code = prepare(meas, qpos, qvel)
+    if code != 0:
+        return code
+    if do_latch:
+        latch(t, meas, ip, ch, st, set_target)
+    call_md(fa[I_KINEMATICS], m, d)
+    call_md(fa[I_COMPOS], m, d)
+    call_md(fa[I_CRB], m, d)
+    call_md(fa[I_COMVEL], m, d)
+    nv = ip[I_NV]
+    addr = Mc.ctypes.data
+    call_rne(fa[I_RNE], m, d, 0, addr + nv * nv * 8)
+    call_full_m(fa[I_FULLM], m, d, addr)
+    control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, b)
+    return 0

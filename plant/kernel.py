@@ -1,13 +1,15 @@
 """Compiled per-step pieces of :class:`plant.FreeFloatingPlant` (numba).
 
 * :func:`command`: the held torque of one communication step (command + bias + external);
+* :func:`advance`: internal steps (torque, then MuJoCo's RK4 ``mj_step`` called straight
+  through its C function) and the kinematics the outputs need;
 * :func:`joint_torque`: the torque of one internal step into ``qfrc_applied`` (command + bias +
   sinusoidal disturbance at active joints, zero or residual damping at failed ones);
 * :func:`publish`: the output vector (architecture.md §3) from MuJoCo's arrays after the
   kinematics: normalised base quaternion, attitude error rotation vector, total momenta.
 
-MuJoCo's own RK4 step (``mj_step``) and kinematics stay calls from Python; what runs here is the
-arithmetic around them that cost ~6 us per step as a chain of numpy calls on 3-7 element vectors.
+MuJoCo does the physics; what runs here is the arithmetic around it (which cost ~6 us per step
+as a chain of numpy calls on 3-7 element vectors) and the loop that calls it.
 
 ``jp`` (N_JP, n) holds the per-joint parameters: rows ``J_OMEGA`` (2 pi f, rad/s), ``J_PHASE``
 (rad), ``J_AMP`` (N.m), ``J_MODE`` (0 active, 1 failed free-swinging, 2 failed with residual
@@ -21,7 +23,9 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["command", "joint_torque", "publish", "rel_rotvec", "warm_up",
+from .mjcapi import I_COMPOS, I_COMVEL, I_KINEMATICS, I_STEP, I_SUBTREEVEL, call_md
+
+__all__ = ["advance", "command", "joint_torque", "publish", "rel_rotvec", "warm_up",
            "J_OMEGA", "J_PHASE", "J_AMP", "J_MODE", "J_NEGDAMP", "N_JP"]
 
 J_OMEGA, J_PHASE, J_AMP, J_MODE, J_NEGDAMP, N_JP = range(6)
@@ -51,6 +55,27 @@ def joint_torque(t, base, jp, qd, qfrc):
             qfrc[i] = 0.0
         else:
             qfrc[i] = jp[J_NEGDAMP, i] * qd[i]
+
+
+@njit(cache=True)
+def advance(fa, m, d, k0, k1, hs, base, jp, qd, qfrc, qvel, kinematics):
+    """Internal steps ``k0 .. k1 - 1``: :func:`joint_torque` then MuJoCo's ``mj_step`` (RK4) on
+    the raw ``mjModel*``/``mjData*`` addresses ``m``, ``d``; with ``kinematics`` then the
+    position/velocity pipeline the outputs read (``mj_kinematics``, ``mj_comPos``,
+    ``mj_comVel``, ``mj_subtreeVel``). ``fa``: the function addresses of
+    :data:`plant.mjcapi.ADDRESSES`. Returns False if the velocities ``qvel`` became non-finite."""
+    for k in range(k0, k1):
+        joint_torque(k * hs, base, jp, qd, qfrc)
+        call_md(fa[I_STEP], m, d)
+    for i in range(qvel.size):            # qpos follows qvel: one check suffices
+        if not math.isfinite(qvel[i]):
+            return False
+    if kinematics:
+        call_md(fa[I_KINEMATICS], m, d)
+        call_md(fa[I_COMPOS], m, d)
+        call_md(fa[I_COMVEL], m, d)
+        call_md(fa[I_SUBTREEVEL], m, d)
+    return True
 
 
 @njit(cache=True)
@@ -136,3 +161,6 @@ def warm_up() -> None:
     v3 = np.zeros(3)
     publish(qpos, qvel, v3, qfrc, v3, v3, v3, np.array([1.0, 0.0, 0.0, 0.0]), v3, 1.0,
             np.zeros(3 * n + 25))
+    from .mjcapi import ADDRESSES
+    if ADDRESSES is not None:              # compile only: zero steps, no kinematics
+        advance(ADDRESSES, 0, 0, 0, 0, 1e-3, np.zeros(n), jp, np.zeros(n), qfrc, qvel, False)

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from . import kernel as _K
+from .mjcapi import ADDRESSES as _MJC
 from .attitude import quat_normalize
 from .disturbance import SinusoidalDisturbance
 from .errors import PlantError
@@ -243,6 +244,9 @@ class FreeFloatingPlant:
         self._eef_body = model.nbody - 1
         self._last_h, self._last_n = None, 0
         self._init_output_layout()
+        # MuJoCo's C functions for the stepping kernel (None: step through the bindings)
+        self._cfns = _MJC
+        self._m_addr, self._d_addr = model._address, self.data._address
         self._state_spec = int(mujoco.mjtState.mjSTATE_INTEGRATION)
         self._state_size = mujoco.mj_stateSize(model, self._state_spec)
         self.reset()
@@ -379,21 +383,36 @@ class FreeFloatingPlant:
         # (on a non-finite torque base_cmd is partly written: harmless, the next step rewrites it)
         if not _K.command(self._torque_arg("tau_cmd", tau_cmd), ext, self._bias, self._base_cmd):
             raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
-        m, d, hs = self.model, self.data, self._h
-        step, torque = mujoco.mj_step, _K.joint_torque
+        d, hs = self.data, self._h
         base, jp, qd, qfrc = self._base_cmd, self._jp, self._qvel_arm, self._qfrc_arm
         k = self._k
-        for _ in range(N):
-            if k >= self._next_change:
-                self._update_failed(k)
-            torque(k * hs, base, jp, qd, qfrc)
-            step(m, d)
-            k += 1
+        k_end = k + N
+        fns = self._cfns
+        if fns is not None:     # compiled: torque + mj_step per internal step, then kinematics
+            ok = True
+            while k < k_end:
+                if k >= self._next_change:
+                    self._update_failed(k)
+                stop = min(k_end, self._next_change)
+                ok = _K.advance(fns, self._m_addr, self._d_addr, k, stop, hs, base, jp, qd, qfrc,
+                                self._qvel_all, stop == k_end)
+                k = stop
+            self._outputs_valid = ok
+        else:                   # through the bindings
+            m, step, torque = self.model, mujoco.mj_step, _K.joint_torque
+            for _ in range(N):
+                if k >= self._next_change:
+                    self._update_failed(k)
+                torque(k * hs, base, jp, qd, qfrc)
+                step(m, d)
+                k += 1
+            qv = self._qvel_all                          # qpos follows qvel: one check suffices
+            ok = math.isfinite(qv.dot(qv)) or math.isfinite(qv.sum())
+            self._outputs_valid = False
         d.time = k * hs                  # time from the integer counter, not accumulated
         self._k = k
-        self._outputs_valid = False
-        qv = self._qvel_all                              # qpos follows qvel: one check suffices
-        if not math.isfinite(qv.dot(qv)) and not math.isfinite(qv.sum()):
+        if not ok:
+            self._outputs_valid = False
             raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * hs} s")
 
     # ------------------------------------------------------------------ outputs
