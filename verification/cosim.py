@@ -68,6 +68,7 @@ class CosimInitError(FreeswingInputError):
 
 # ----------------------------------------------------------------------------- FMU files
 _EXTRACTED: dict = {}
+_DIGESTS: dict = {}           # (path, mtime_ns, size) -> sha256 of the FMU file
 _TMP_ROOT = None
 _LEAKED: list = []            # instances that returned fmi2Fatal (never freed, see close())
 
@@ -82,7 +83,11 @@ def _extract(path: Path):
     global _TMP_ROOT
     from fmpy import extract, read_model_description
 
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    st = path.stat()
+    stamp = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    digest = _DIGESTS.get(stamp)
+    if digest is None:                       # (an FMU file is hashed once per process)
+        digest = _DIGESTS[stamp] = hashlib.sha256(path.read_bytes()).hexdigest()
     hit = _EXTRACTED.get(digest)
     if hit is not None and Path(hit[0]).is_dir():
         return hit
