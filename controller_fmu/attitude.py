@@ -14,9 +14,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 __all__ = ["quat_mul", "quat_conj", "quat_normalize", "error_quat", "attitude_kinematics",
-           "skew"]
+           "attitude_scalars", "skew"]
 
 
 def quat_mul(p, q):
@@ -77,14 +78,18 @@ def attitude_kinematics(q_b0, q_b, omega_b):
     h : ndarray, shape (3,)
         ``G_dot omega_b``, 1/s^2 (the velocity term of ``y_ddot = G omega_dot_b + h``).
     """
-    y, yd, G, h = _attitude_lists(quat_normalize(q_b0).tolist(), quat_normalize(q_b).tolist(),
-                                  np.asarray(omega_b, dtype=float).tolist())
-    return np.array(y), np.array(yd), np.array(G), np.array(h)
+    ew, ex, ey, ez, gx, gy, gz, h0, h1, h2 = attitude_scalars(
+        quat_normalize(q_b0), quat_normalize(q_b), np.ascontiguousarray(omega_b, dtype=float))
+    G = np.array([[ew, -ez, ey], [ez, ew, -ex], [-ey, ex, ew]])
+    return np.array([2.0 * ex, 2.0 * ey, 2.0 * ez]), np.array([gx, gy, gz]), G, np.array([h0, h1, h2])
 
 
-def _attitude_lists(q0, qb, w):
-    """Kernel of :func:`attitude_kinematics` on Python floats (unit quaternions q0, qb and omega
-    as sequences). Returns ``(y, y_dot, G, h)`` as lists (G a list of 3 row lists)."""
+@njit(cache=True)
+def attitude_scalars(q0, qb, w):
+    """Kernel of :func:`attitude_kinematics` (also called by the compiled control law): unit
+    quaternions ``q0``, ``qb`` (4,) and ``w`` = omega_b (3,) as arrays. Returns the floats
+    ``(ew, ex, ey, ez, gx, gy, gz, h0, h1, h2)``: ``q_e`` (scalar part >= 0), ``y_dot = G w`` and
+    ``h = G_dot w``; ``y = 2 (ex, ey, ez)`` and ``G = [[ew, -ez, ey], [ez, ew, -ex], [-ey, ex, ew]]``."""
     aw, ax, ay, az = q0[0], -q0[1], -q0[2], -q0[3]
     bw, bx, by, bz = qb[0], qb[1], qb[2], qb[3]
     ew = aw * bw - ax * bx - ay * by - az * bz
@@ -99,7 +104,5 @@ def _attitude_lists(q0, qb, w):
     gz = -ey * wx + ex * wy + ew * wz
     edw = -0.5 * (ex * wx + ey * wy + ez * wz)
     edx, edy, edz = 0.5 * gx, 0.5 * gy, 0.5 * gz
-    return ([2.0 * ex, 2.0 * ey, 2.0 * ez], [gx, gy, gz],
-            [[ew, -ez, ey], [ez, ew, -ex], [-ey, ex, ew]],
-            [edw * wx + (edy * wz - edz * wy), edw * wy + (edz * wx - edx * wz),
-             edw * wz + (edx * wy - edy * wx)])
+    return (ew, ex, ey, ez, gx, gy, gz, edw * wx + (edy * wz - edz * wy),
+            edw * wy + (edz * wx - edx * wz), edw * wz + (edx * wy - edy * wx))

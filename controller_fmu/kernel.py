@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .attitude import attitude_scalars
 from .mjcapi import (I_COMPOS, I_COMVEL, I_CRB, I_FULLM, I_KINEMATICS, I_RNE, call_full_m, call_md,
                      call_rne)
 
@@ -365,24 +366,9 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
         yd[j] = meas[i_qd + pj]
     if task == 2:
         # attitude error quaternion q_e = conj(q_b0) (x) q_b (scalar >= 0), G, G_dot omega
-        aw, ax, ay, az = st[S_QB0], -st[S_QB0 + 1], -st[S_QB0 + 2], -st[S_QB0 + 3]
-        bw, bx, by, bz = meas[0], meas[1], meas[2], meas[3]
-        ew = aw * bw - ax * bx - ay * by - az * bz
-        ex = aw * bx + ax * bw + ay * bz - az * by
-        ey = aw * by - ax * bz + ay * bw + az * bx
-        ez = aw * bz + ax * by - ay * bx + az * bw
-        if ew < 0.0:
-            ew, ex, ey, ez = -ew, -ex, -ey, -ez
         iw = 4 + n + 3
-        wx, wy, wz = meas[iw], meas[iw + 1], meas[iw + 2]
-        gx = ew * wx - ez * wy + ey * wz
-        gy = ez * wx + ew * wy - ex * wz
-        gz = -ey * wx + ex * wy + ew * wz
-        edw = -0.5 * (ex * wx + ey * wy + ez * wz)
-        edx, edy, edz = 0.5 * gx, 0.5 * gy, 0.5 * gz
-        h0 = edw * wx + (edy * wz - edz * wy)
-        h1 = edw * wy + (edz * wx - edx * wz)
-        h2 = edw * wz + (edx * wy - edy * wx)
+        ew, ex, ey, ez, gx, gy, gz, h0, h1, h2 = attitude_scalars(
+            st[S_QB0:S_QB0 + 4], meas[0:4], meas[iw:iw + 3])
         # rows of G = [[ew, -ez, ey], [ez, ew, -ex], [-ey, ex, ew]]: A_att = G J_c[3:6], b_att = G g_c[3:6] + h
         for r in range(3):
             if r == 0:

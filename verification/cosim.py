@@ -19,6 +19,10 @@ complete sample and ``meta["status"]`` names the FMU, the call, the time and the
 message. Log messages are captured with a logger callback (logging is always on: pythonfmu 0.7.0
 forwards nothing otherwise).
 
+Stepping runs in a compiled loop (:mod:`verification.stepper`, numba) that calls the FMUs' C
+functions on buffers that are rows of the trace arrays; with ``profile=`` a Python loop makes the
+same calls and times them per call class (the benchmarks' breakdown; the traces are identical).
+
 Trace layout (verification/trace.py): sample k holds the plant outputs at t_k and the
 controller outputs computed from them at t_k; ``n_steps + 1`` samples, like the in-process loop
 (the controller also samples t_N; that torque is not applied).
