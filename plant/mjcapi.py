@@ -11,8 +11,9 @@ The kernels get the functions as an int64 array of addresses (:data:`ADDRESSES`,
 LLVM IR): passing ctypes function objects into a numba function instead costs ~1 us each per call
 to unbox. Pointers travel as 64-bit integers (the pointer width of every platform MuJoCo ships
 wheels for). :data:`ADDRESSES` is ``None`` when the library or a signature cannot be confirmed
-(another MuJoCo layout or API), or when ``FREESWING_MUJOCO_BINDINGS_ONLY`` is set; callers then
-use the bindings.
+(another MuJoCo layout or API), when ``FREESWING_MUJOCO_BINDINGS_ONLY`` is set, or when numba's
+JIT is disabled (``NUMBA_DISABLE_JIT=1``: the kernels then run as plain Python); callers then use
+the bindings.
 
 This file is identical in ``plant/`` and ``controller_fmu/`` (each FMU carries its own package).
 """
@@ -24,6 +25,7 @@ import glob
 import os
 
 import mujoco
+import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
@@ -93,8 +95,8 @@ def _signatures_confirmed() -> bool:
 
 def load():
     """int64 array (8,) of the addresses of :data:`ORDER` in ``libmujoco``, or None."""
-    if os.environ.get("FREESWING_MUJOCO_BINDINGS_ONLY"):
-        return None
+    if os.environ.get("FREESWING_MUJOCO_BINDINGS_ONLY") or numba.config.DISABLE_JIT:
+        return None                   # (uncompiled kernels cannot run the intrinsics)
     try:
         if not _signatures_confirmed():
             return None

@@ -80,3 +80,23 @@ def test_bindings_only_switch():
                          cwd=str(repo_root()), env={"FREESWING_MUJOCO_BINDINGS_ONLY": "1",
                                                     "PATH": "/usr/bin:/bin"})
     assert out.stdout.strip() == "True"
+
+
+_TRACE_DIGEST = (
+    "import sys, hashlib, numpy as np; sys.path.insert(0, sys.argv[1]);"
+    "from verification.loop import run_inprocess; from verification.ssp import default_scenario;"
+    "tr = run_inprocess(default_scenario().replace(duration=0.05));"
+    "print(tr.meta['status'], hashlib.sha256(b''.join(np.ascontiguousarray(tr.signals[k]).tobytes()"
+    " for k in sorted(tr.signals))).hexdigest())")
+
+
+def test_uncompiled_kernels_give_the_same_trace_bit_for_bit():
+    """NUMBA_DISABLE_JIT=1: the kernels run as plain Python and MuJoCo through its bindings; the
+    50-step closed loop is bit-identical to the compiled run (no fast-math reordering)."""
+    root = str(repo_root())
+    runs = []
+    for env in ({}, {"NUMBA_DISABLE_JIT": "1"}):
+        out = subprocess.run([sys.executable, "-c", _TRACE_DIGEST, root], capture_output=True,
+                             text=True, check=True, env={"PATH": "/usr/bin:/bin", **env})
+        runs.append(out.stdout.split())
+    assert runs[0][0] == "ok" and runs[0] == runs[1]
