@@ -90,7 +90,8 @@ def main(argv=None):
     ref, wall_in, cpu_in = best_in
     co, wall_co, cpu_co = best_co
     wall_pr = best_pr[1]
-    plant_us, ctrl_us = _split_inprocess(sc)
+    splits = [_split_inprocess(sc) for _ in range(max(1, a.repeat))]   # best of R, like the runs
+    plant_us, ctrl_us = min(x[0] for x in splits), min(x[1] for x in splits)
 
     diff = max(max(co.max_abs_diff(ref).values()), max(best_pr[0].max_abs_diff(ref).values()))
     per = {k: prof[k] / prof["steps"] * 1e6 for k in ("get", "set", "plant_step", "controller_step")}
@@ -113,7 +114,7 @@ def main(argv=None):
           f"{wall_pr / steps * 1e6:.1f} us/step; the compiled master above runs the same calls):")
     print(f"  FMI exchange calls (5 get/set: fmpy ctypes + pythonfmu)   {fmi_calls:7.1f}")
     print(f"  plant fmi2DoStep                                          {per['plant_step']:7.1f}"
-          f"   = plant object {plant_us:6.1f} + FMI/wrapper {wrap_p:6.1f}")
+          f"   = plant object {plant_us:6.1f} + FMI/wrapper {wrap_p:6.1f} (a difference of two timings)")
     print(f"  controller fmi2DoStep                                     {per['controller_step']:7.1f}"
           f"   = controller object {ctrl_us:6.1f} + FMI/wrapper {wrap_c:6.1f}")
     print(f"  total in the loop                                         {loop_us:7.1f}"

@@ -599,9 +599,9 @@ class SwingFailureController:
             out += vals[n + j * m:n + (j + 1) * m] + pad
         return out + vals[n + 5 * m:]
 
-    def outputs_into(self, dst, slots=None) -> None:
-        """Write the values of :meth:`outputs_list` into ``dst`` (float64 array of length
-        ``n + 5 slots + 3``) with one gather, no list (the FMU's output block)."""
+    def output_map(self, slots=None) -> np.ndarray:
+        """Gather index (int64) from the internal output buffer to the layout of
+        :meth:`outputs_list` with ``slots`` per channel (missing channels read a cell that is 0)."""
         slots = self.m if slots is None or slots < self.m else int(slots)
         idx = self._out_maps.get(slots)
         if idx is None:
@@ -610,8 +610,66 @@ class SwingFailureController:
             for j in range(5):
                 parts += [n + j * m + np.arange(m), np.full(slots - m, zero)]
             parts.append(n + 5 * m + np.arange(3))
-            idx = self._out_maps[slots] = np.concatenate(parts).astype(np.intp)
-        self._out_buf.take(idx, out=dst)
+            idx = self._out_maps[slots] = np.concatenate(parts).astype(np.int64)
+        return idx
+
+    def outputs_into(self, dst, slots=None) -> None:
+        """Write the values of :meth:`outputs_list` into ``dst`` (float64 array of length
+        ``n + 5 slots + 3``) with one gather, no list."""
+        self._out_buf.take(self.output_map(slots), out=dst)
+
+    def gather_map(self, index) -> np.ndarray:
+        """For :meth:`step_into`: where the measurement buffer's entries (MuJoCo order) are in a
+        caller's block, given ``index`` (2n + 10 ints): the block positions of q (n), qd (n),
+        base_quat (4), base_omega (3), base_vel (3), in that order."""
+        n = self.n
+        ix = np.asarray(index, dtype=np.int64).ravel()
+        if ix.size != 2 * n + 10:
+            raise ControllerError(f"gather index has {ix.size} entries; allowed: {2 * n + 10} "
+                                  "(q, qd, base_quat, base_omega, base_vel)")
+        q, qd, quat, w, v = ix[:n], ix[n:2 * n], ix[2 * n:2 * n + 4], ix[2 * n + 4:2 * n + 7], ix[2 * n + 7:]
+        return np.concatenate([quat, q, v, w, qd])       # the order of the buffer
+
+    def step_into(self, t, block, gather, dst, omap) -> bool:
+        """:meth:`step` then :meth:`outputs_into` in one compiled call (the FMU's and the
+        in-process loop's path): the measurements are ``block[gather]`` (``gather`` from
+        :meth:`gather_map`), the outputs go to ``dst`` through ``omap`` (from :meth:`output_map`).
+
+        Returns
+        -------
+        bool
+            False if an output came out non-finite (the step was taken).
+
+        Raises
+        ------
+        ControllerError
+            As :meth:`step`, on a bad measurement (nothing changed then).
+        """
+        t = float(t)
+        if self._cfns is None or not math.isfinite(t):
+            g = self._split_block(block, gather)
+            self.step(t, *g)
+            self._out_buf.take(omap, out=dst)
+            return bool(np.isfinite(dst).all())
+        nom = self.nominal
+        first, do_latch = self._steps == 0, not self._started
+        code = K.full_step_into(self._cfns, self._m_addr, self._d_addr, t, first, do_latch,
+                                not self._target_latched, block, gather, nom._qpos, nom._qvel,
+                                nom._Mc, self._meas, self._ip, self._fp, self._ch, self._st,
+                                self._theta, self._xi, self._out_buf, self._A, self._bvec, dst, omap)
+        if code == 1 or code == 2:
+            raise self._measurement_error(t, *self._split_block(block, gather), code)
+        if do_latch:
+            self._started = self._target_latched = True
+        self._steps += 1
+        return code == 0
+
+    def _split_block(self, block, gather):
+        """The measurements ``(q, qd, base_quat, base_omega, base_vel)`` (copies) that
+        :meth:`step_into` reads from ``block``."""
+        n = self.n
+        b = np.asarray(block, dtype=float)[gather]          # MuJoCo order [quat, q, v, w, qd]
+        return b[4:4 + n], b[4 + n + 6:], b[:4], b[4 + n + 3:4 + n + 6], b[4 + n:4 + n + 3]
 
     @property
     def commanded_acceleration(self) -> np.ndarray:

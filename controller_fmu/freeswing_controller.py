@@ -268,10 +268,7 @@ class SwingFailureController_FMU(Fmi2Slave):
         # persistent views of the hot blocks: the inputs (q, qd, base_quat, base_omega,
         # base_vel), the tunable target and the outputs tau .. damping (one block of vrs; the
         # Integer saturated inside it has an unused slot in the Real array)
-        n = N_JOINTS
-        x = self._real[self._in_block]
-        self._real_in = x
-        self._meas = (x[:n], x[n:2 * n], x[2 * n:2 * n + 4], x[2 * n + 4:2 * n + 7], x[2 * n + 7:])
+        self._real_in = self._real[self._in_block]
         self._real_target = self._real[self._slices["target"]]
         self._out_block = slice(self._slices["tau"].start, self._slices["damping"].stop)
         self._real_out = self._real[self._out_block]
@@ -280,6 +277,7 @@ class SwingFailureController_FMU(Fmi2Slave):
         assert self._sat_vr - self._out_block.start == N_JOINTS + 5 * J_MAX
         self._idx_cache = {}
         self._ctrl = None
+        self._gather = self._omap = None
         self._failed = None
         self._m = 0
         self._h = 1e-3
@@ -400,6 +398,8 @@ class SwingFailureController_FMU(Fmi2Slave):
                 raise ValueError(f"model_file has {self._ctrl.n} joints; this FMU was built for "
                                  f"{N_JOINTS} (rebuild the FMU for that model)")
             self._h = cfg.control_step
+            self._gather = self._ctrl.gather_map(np.arange(self._in_block.start, self._in_block.stop))
+            self._omap = self._ctrl.output_map(J_MAX)
             self._target_applied = self._vec("target").tolist()
             self._failed = None
         except Exception as exc:  # noqa: BLE001 - the reason is logged; never raised (see top)
@@ -469,19 +469,18 @@ class SwingFailureController_FMU(Fmi2Slave):
                 return self._discard(t, "non-finite target; the step was not taken")
             ctrl.set_target(np.array(target))
             self._target_applied = target
-        # the controller copies the measurements into its own buffer at once; it rejects a
-        # non-finite one before touching any state
+        # one compiled call: the controller gathers the inputs from the variable array, rejects
+        # a non-finite one before touching any state, and writes tau .. damping into the block
+        out = self._real_out
         try:
-            ctrl.step(t, *self._meas)
+            ok = ctrl.step_into(t, self._real, self._gather, out, self._omap)
         except ControllerError:
             if _all_finite(self._real_in):
                 raise
             bad = [r["name"] for r in self._vars if r["causality"] == "input"
                    and not math.isfinite(self._real[r["vr"]])]
             return self._discard(t, f"non-finite input {', '.join(bad)}; the step was not taken")
-        out = self._real_out
-        ctrl.outputs_into(out, J_MAX)            # tau .. damping, the layout of the block
-        if not _all_finite(out):
+        if not ok:
             self._failed = f"non-finite torque computed at t={t!r} s; the instance is unusable"
             return self._discard(t, self._failed)
         self._other[self._sat_vr] = int(out[self._sat_pos])

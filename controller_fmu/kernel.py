@@ -37,7 +37,7 @@ from .attitude import attitude_scalars
 from .mjcapi import (I_COMPOS, I_COMVEL, I_CRB, I_FULLM, I_KINEMATICS, I_RNE, call_full_m, call_md,
                      call_rne)
 
-__all__ = ["control_law", "full_step", "latch", "coupling_solve", "warm_up", "damped_pinv_step", "prepare", "chol_solve", "lu_solve", "sym_eig", "out_layout",
+__all__ = ["control_law", "full_step", "full_step_into", "latch", "coupling_solve", "warm_up", "damped_pinv_step", "prepare", "chol_solve", "lu_solve", "sym_eig", "out_layout",
            "I_N", "I_NV", "I_NU", "I_NA", "I_NP", "I_M", "I_TASK", "I_MODE", "I_HDR",
            "F_R", "F_EMIN", "F_SDA", "F_INVDT", "F_KN", "F_KNP", "F_SIG0",
            "F_LAM2MAX", "F_T", "N_F",
@@ -544,6 +544,9 @@ def warm_up() -> None:
         meas[0] = np.nan
         full_step(ADDRESSES, 0, 0, 0.0, True, True, True, True, qpos, qvel, Mc, meas, ip, fp, ch,
                   st, theta, xi, out, np.zeros((m, na)), np.zeros(m))
+        full_step_into(ADDRESSES, 0, 0, 0.0, True, True, True, meas, np.zeros(meas.size, np.int64),
+                       qpos, qvel, Mc, meas, ip, fp, ch, st, theta, xi, out, np.zeros((m, na)),
+                       np.zeros(m), np.zeros(3), np.zeros(3, np.int64))
 
 
 @njit(cache=True)
@@ -570,3 +573,24 @@ def full_step(fa, m, d, t, first, advance, do_latch, set_target, qpos, qvel, Mc,
     call_full_m(fa[I_FULLM], m, d, addr)
     control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, b)
     return 0
+
+
+@njit(cache=True)
+def full_step_into(fa, m, d, t, first, do_latch, set_target, block, gather, qpos, qvel, Mc, meas,
+                   ip, fp, ch, st, theta, xi, out, A, b, dst, omap):
+    """:func:`full_step` (advancing) with the measurement gathered from ``block[gather]`` and the
+    outputs scattered as ``dst[i] = out[omap[i]]``. Returns 0, the code of :func:`prepare`
+    (nothing changed) or 3 (the step was taken but an output is not finite)."""
+    for i in range(meas.size):
+        meas[i] = block[gather[i]]
+    code = full_step(fa, m, d, t, first, True, do_latch, set_target, qpos, qvel, Mc, meas, ip, fp,
+                     ch, st, theta, xi, out, A, b)
+    if code != 0:
+        return code
+    ok = True
+    for i in range(dst.size):
+        v = out[omap[i]]
+        dst[i] = v
+        if not math.isfinite(v):
+            ok = False
+    return 0 if ok else 3

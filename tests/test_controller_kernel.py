@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from controller_fmu import ControllerConfig, SwingFailureController
+from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
 from controller_fmu.attitude import attitude_kinematics
 from controller_fmu.coupling import coupling_matrices, torque_inverse
@@ -203,3 +203,37 @@ def test_kernel_step_equals_numpy_reference_on_a_closed_loop(mode, task):
     assert np.abs(truth.d.qpos[7:] - Q0).max() > 0.01
     if ctrl.fuzzy is not None:
         assert np.abs(ctrl.fuzzy.theta).max() > 1e-4
+
+
+@pytest.mark.parametrize("mode,task", [("AFTSMC", 1), ("TSMC", 2), ("baseline", 1)])
+def test_step_into_equals_step_and_outputs_bit_for_bit(mode, task):
+    """The one-call path (FMU, in-process loop) against step + outputs_into, on a closed loop,
+    with the measurements in a shuffled block and padded output slots."""
+    passive = (3, 5) if task == 1 else (4,)
+    fs = tuple(i in passive for i in range(7))
+    cfg = ControllerConfig(mode=mode, task=task, free_swinging=fs, tau_max=400.0)
+    a, b = SwingFailureController(cfg), SwingFailureController(cfg)
+    truth = _Truth(passive)
+    rng = np.random.default_rng(4)
+    perm = rng.permutation(24 + 6)                 # the 24 measurements among 6 other values
+    gather = b.gather_map(perm[:24])
+    omap = b.output_map(4)
+    width = 7 + 5 * 4 + 3
+    for k in range(400):
+        meas = truth.meas()
+        block = rng.normal(size=30)
+        block[perm[:24]] = np.concatenate(meas)
+        tau = a.step(k * 1e-3, *meas)
+        ref = np.empty(width)
+        a.outputs_into(ref, 4)
+        out = np.full(width, np.nan)
+        assert b.step_into(k * 1e-3, block, gather, out, omap)
+        assert np.array_equal(out, ref) and np.array_equal(out[:7], tau)
+        assert out[7 + a.m:7 + 4].tolist() == [0.0] * (4 - a.m)          # padded slots
+        truth.step(tau, k * 1e-3)
+    bad = block.copy()
+    bad[perm[3]] = np.nan
+    with pytest.raises(ControllerError, match="measurement q has a non-finite value"):
+        b.step_into(1.0, bad, gather, out, omap)
+    with pytest.raises(ControllerError, match="gather index"):
+        b.gather_map(np.arange(5))

@@ -67,7 +67,7 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
         the trace then ends at the last good sample.
     """
     plant, ctrl = pair if pair is not None else build_pair(scenario)
-    if hasattr(plant, "outputs_vector") and hasattr(ctrl, "outputs_list"):
+    if hasattr(plant, "outputs_vector") and hasattr(ctrl, "step_into"):
         status, k_end, signals = _loop_fast(plant, ctrl, scenario)
     else:
         status, k_end, signals = _loop_generic(plant, ctrl, scenario)
@@ -80,8 +80,8 @@ def _stopped(t, exc) -> str:
 
 def _loop_fast(plant, ctrl, scenario):
     """The loop on preallocated trace rows: ``plant.outputs_vector`` fills the plant row, the
-    controller's ``outputs_list()`` (tau, s, sd, d_hat, e, e_dot, saturated, sigma_min,
-    damping) the controller row; the measurements are views of the plant row."""
+    controller's ``step_into`` reads its measurements from it and writes its outputs (tau, s,
+    sd, d_hat, e, e_dot, saturated, sigma_min, damping) into the controller row."""
     h = scenario.comm_step
     n_steps = scenario.n_steps
     sl = plant.output_slices
@@ -92,8 +92,10 @@ def _loop_fast(plant, ctrl, scenario):
     for j, name in enumerate(("s", "sd", "d_hat", "e")):
         c_sl[name] = slice(n + j * m, n + (j + 1) * m)
     c_sl["saturated"] = slice(n + 5 * m, n + 5 * m + 1)
-    meas = [sl[name] for name in ("q", "qd", "base_quat", "base_omega", "base_vel")]
-    outputs_vector, step, outputs_list, do_step = plant.outputs_vector, ctrl.step, ctrl.outputs_list, plant.do_step
+    gather = ctrl.gather_map(np.concatenate([np.arange(sl[name].start, sl[name].stop) for name in
+                                             ("q", "qd", "base_quat", "base_omega", "base_vel")]))
+    omap = ctrl.output_map()
+    outputs_vector, step_into, do_step = plant.outputs_vector, ctrl.step_into, plant.do_step
     isfinite = math.isfinite
     status = "ok"
     k_end = n_steps + 1
@@ -105,8 +107,10 @@ def _loop_fast(plant, ctrl, scenario):
             status = f"non-finite plant state at t={t:.6g} s"
             k_end = k
             break
-        tau = step(t, y[meas[0]], y[meas[1]], y[meas[2]], y[meas[3]], y[meas[4]])
-        crow[k] = outputs_list()
+        # measurements gathered from the plant row, outputs written into the controller row (a
+        # non-finite torque is then refused by the plant's do_step below)
+        step_into(t, y, gather, crow[k], omap)
+        tau = crow[k, :n]
         if k < n_steps:
             try:
                 do_step(tau, h)
