@@ -216,7 +216,7 @@ def sym_eig(S):
 def latch(t, meas, ip, ch, st, set_target):
     """First step: latch t0, the base attitude, the passive start angles (the task-2 quintic's
     start; also the target when ``set_target``) and the active start angles (K_np)."""
-    n, nv, na, n_p = ip[I_N], ip[I_NV], ip[I_NA], ip[I_NP]
+    nv, na, n_p = ip[I_NV], ip[I_NA], ip[I_NP]
     o_act = I_HDR + nv
     o_pas = o_act + na
     st[S_T0] = t

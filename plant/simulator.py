@@ -7,7 +7,7 @@ evaluated at its start, t_k = k · step_size from an integer step counter k.
 """
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np

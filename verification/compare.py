@@ -515,7 +515,6 @@ def design_analysis(scenario: Scenario, etas=(0.1, 1.5), n_phase: int = 400) -> 
     truth, nominal = _models(scenario)
     n = scenario.n
     pas = scenario.passive_index
-    m = len(pas) + (3 if scenario.task == 2 else 0)
     d = mujoco.MjData(truth)
     d.qpos[:] = 0.0
     d.qpos[3] = 1.0

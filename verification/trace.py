@@ -13,7 +13,6 @@ momentum_lin, momentum_ang``; controller ``tau`` (commanded), ``s, sd, d_hat, e,
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
