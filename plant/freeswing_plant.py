@@ -416,7 +416,8 @@ class FreeFloatingManipulator(Fmi2Slave):
     def _publish(self) -> bool:
         """Write the plant outputs into the output variables (one contiguous block of vrs, in
         the plant's OUTPUT_NAMES order); False if any is not finite."""
-        return _all_finite(self._plant.outputs_vector(self._real_out))
+        self._plant.outputs_vector(self._real_out)
+        return self._plant.outputs_finite               # (checked by the output kernel)
 
     def do_step(self, current_time, step_size):
         try:

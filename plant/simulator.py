@@ -244,6 +244,8 @@ class FreeFloatingPlant:
         self._eef_body = model.nbody - 1
         self._last_h, self._last_n = None, 0
         self._init_output_layout()
+        #: True if every value of the last :meth:`outputs_vector` was finite
+        self.outputs_finite = True
         # MuJoCo's C functions for the stepping kernel (None: step through the bindings)
         self._cfns = _MJC
         self._m_addr, self._d_addr = model._address, self.data._address
@@ -463,13 +465,15 @@ class FreeFloatingPlant:
         ndarray, shape (n_outputs,)
             ``out``: the outputs of :meth:`outputs` concatenated in :data:`OUTPUT_NAMES` order
             (``output_slices`` maps a name to its slice); the same values bit for bit.
+            ``outputs_finite`` then tells whether every one of them is finite.
         """
         if not self._outputs_valid:
             self._kinematics()
             self._outputs_valid = True
         if out is None:
             out = np.empty(self.n_outputs)
-        _K.publish(*self._pub_src, self._quat0c, self._com0, self._total_mass, out)
+        self.outputs_finite = _K.publish(*self._pub_src, self._quat0c, self._com0,
+                                         self._total_mass, out)
         return out
 
     def outputs(self):
