@@ -587,7 +587,7 @@ def _run_compiled(P, C, N, h, jacobi, p_vr, c_in_vr, c_vr, sat_vr, p_tau_vr, pro
         end = min(N + 1, k + every)
         k, phase, st, mark = stepper.run_steps(k, phase, end, N, h, jacobi, fns, comps, vrs,
                                                len(p_tau_vr), prows, crows, srows, meas_idx,
-                                               inbuf, tau0, _log_counts(P, C))
+                                               inbuf, tau0, P.log_count, C.log_count)
         if phase == stepper.DONE:
             phase = 0
             if progress is not None:
@@ -608,17 +608,6 @@ def _run_compiled(P, C, N, h, jacobi, p_vr, c_in_vr, c_vr, sat_vr, p_tau_vr, pro
                 raise
             return _stop_reason(exc, k * h), (k + 1 if inst is P else k)
     return "ok", N + 1
-
-
-def _log_counts(P, C) -> np.ndarray:
-    """One int64 array (2,) whose elements the instances' log callbacks advance."""
-    arr = getattr(P, "_pair_counts", None)
-    if arr is None or getattr(C, "_pair_counts", None) is not arr:
-        arr = np.array([P.log_count[0], C.log_count[0]], dtype=np.int64)
-        P.log_count = arr[0:1]
-        C.log_count = arr[1:2]
-        P._pair_counts = C._pair_counts = arr
-    return arr
 
 
 def _stop_reason(exc: "FmiStatusError", t: float) -> str:

@@ -49,7 +49,7 @@ def function(fmu, name: str):
 
 @njit(cache=True)
 def run_steps(k0, phase0, k1, n_steps, h, jacobi, fns, comps, vrs, n_tau, prows, crows, srows,
-              meas_idx, inbuf, tau0, log_counts):
+              meas_idx, inbuf, tau0, p_logs, c_logs):
     """Macro steps ``k0 .. k1 - 1`` (starting at call ``phase0`` of step k0).
 
     Parameters
@@ -83,8 +83,9 @@ def run_steps(k0, phase0, k1, n_steps, h, jacobi, fns, comps, vrs, n_tau, prows,
         The controller-input buffer.
     tau0 : float64 array
         Controller outputs before its first step (Jacobi).
-    log_counts : int64 array (2,)
-        Messages logged so far by the plant and the controller (updated by their log callbacks).
+    p_logs, c_logs : int64 arrays (1,)
+        Messages logged so far by the plant and by the controller (their instances'
+        ``log_count``, advanced by their log callbacks).
 
     Returns
     -------
@@ -103,29 +104,29 @@ def run_steps(k0, phase0, k1, n_steps, h, jacobi, fns, comps, vrs, n_tau, prows,
     for k in range(k0, k1):
         t = k * h
         if phase <= 0:
-            mk = log_counts[0]
+            mk = p_logs[0]
             st = p_get(pc, p_vr, n_pout, p0 + k * ps)
             if st != 0:
                 return k, 0, st, mk
             for i in range(n_in):
                 inbuf[i] = prows[k, meas_idx[i]]
         if phase <= 1:
-            mk = log_counts[1]
+            mk = c_logs[0]
             st = c_set(cc, c_in_vr, n_in, a_in)
             if st != 0:
                 return k, 1, st, mk
         if phase <= 2:
-            mk = log_counts[1]
+            mk = c_logs[0]
             st = c_step(cc, t, h, 1)
             if st != 0:
                 return k, 2, st, mk
         if phase <= 3:
-            mk = log_counts[1]
+            mk = c_logs[0]
             st = c_get(cc, c_out_vr, n_cout, c0 + k * cs)
             if st != 0:
                 return k, 3, st, mk
         if phase <= 4:
-            mk = log_counts[1]
+            mk = c_logs[0]
             st = c_geti(cc, sat_vr, 1, s0 + k * ss)
             if st != 0:
                 return k, 4, st, mk
@@ -137,11 +138,11 @@ def run_steps(k0, phase0, k1, n_steps, h, jacobi, fns, comps, vrs, n_tau, prows,
                 tau = a_tau0 if k == 0 else c0 + (k - 1) * cs
             else:
                 tau = c0 + k * cs
-            mk = log_counts[0]
+            mk = p_logs[0]
             st = p_set(pc, p_tau_vr, n_tau, tau)
             if st != 0:
                 return k, 5, st, mk
-        mk = log_counts[0]
+        mk = p_logs[0]
         st = p_step(pc, t, h, 1)
         if st != 0:
             return k, 6, st, mk
