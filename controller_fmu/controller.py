@@ -721,6 +721,23 @@ class SwingFailureController:
         self._steps += 1
         return code == 0
 
+    def compiled_pack(self):
+        """The arguments of :func:`controller_fmu.kernel.full_step_into` that stay fixed from one
+        step to the next, for a compiled closed loop that calls it directly: ``(fa, m, d, qpos,
+        qvel, Mc, meas, ip, fp, ch, st, theta, xi, out, A, b)``, or None when the controller steps through
+        the bindings or has not taken its first step (which latches the references: take it with
+        :meth:`step_into`). The loop passes ``first = do_latch = set_target = False`` and must call
+        :meth:`compiled_commit` with the number of steps it took."""
+        if self._cfns is None or self._steps == 0 or not (self._started and self._target_latched):
+            return None
+        nom = self.nominal
+        return (self._cfns, self._m_addr, self._d_addr, nom._qpos, nom._qvel, nom._Mc, self._meas, self._ip,
+                self._fp, self._ch, self._st, self._theta, self._xi, self._out_buf, self._A, self._bvec)
+
+    def compiled_commit(self, steps: int) -> None:
+        """Count ``steps`` control steps a compiled loop took (see :meth:`compiled_pack`)."""
+        self._steps += int(steps)
+
     def _split_block(self, block, gather):
         """The measurements ``(q, qd, base_quat, base_omega, base_vel)`` (copies) that
         :meth:`step_into` reads from ``block``."""

@@ -39,7 +39,7 @@ from numba import njit
 
 from ._vendor.mjcapi import I_COMPOS, I_COMVEL, I_KINEMATICS, I_STEP, I_SUBTREEVEL, call_md
 
-__all__ = ["advance", "command", "gauss", "joint_torque", "publish", "rel_rotvec", "warm_up",
+__all__ = ["advance", "command", "comm_step", "gauss", "joint_torque", "publish", "rel_rotvec", "warm_up",
            "J_OMEGA", "J_PHASE", "J_AMP", "J_MODE", "J_NEGDAMP", "N_JP",
            "W_BASE", "W_DBASE", "W_DSUM", "N_WORK",
            "M_ON", "M_RES_Q", "M_STD_Q", "M_RES_QD", "M_STD_QD", "M_SEED", "N_MEAS"]
@@ -247,6 +247,28 @@ def publish(qpos, qvel, eef, qfrc, com, linvel, angmom, q0c, com0, mass, dsum, n
         if not math.isfinite(out[i]):
             ok = False
     return ok
+
+
+@njit(cache=True)
+def comm_step(pk, tau, k0, k1, out):
+    """One communication step as :meth:`FreeFloatingPlant.do_step` then ``outputs_vector(out)`` take
+    it, in one compiled call: :func:`command` (``tau`` (n,) N.m held, no ``tau_ext``), :func:`advance`
+    over internal steps ``k0 .. k1 - 1`` with the kinematics, then :func:`publish` into ``out``.
+
+    ``pk`` is :meth:`FreeFloatingPlant.compiled_pack`'s tuple (the arrays and addresses the three
+    calls read). The failed-joint set must not change inside ``[k0, k1)`` (the caller steps a change
+    through ``do_step``). Returns ``(code, finite)``: code 0 (stepped; ``finite`` tells whether every
+    output is finite), 1 (a non-finite torque: nothing stepped) or 2 (the state became non-finite:
+    ``out`` not written).
+    """
+    fa, m, d, hs, ext, bias, work, jp, qd, qfrc, qvel, qpos, qv, eef, com, linvel, angmom, q0c, com0, \
+        mass, meas = pk
+    if not command(tau, ext, bias, work):
+        return 1, False
+    if not advance(fa, m, d, k0, k1, hs, work, jp, qd, qfrc, qvel, True):
+        return 2, False
+    return 0, publish(qpos, qv, eef, qfrc, com, linvel, angmom, q0c, com0, mass, work[W_DSUM], k1 - k0,
+                      meas, k1, out)
 
 
 def warm_up() -> None:

@@ -489,6 +489,57 @@ class FreeFloatingPlant:
             self._outputs_valid = False
             raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * hs} s")
 
+    # ------------------------------------------------------------------ compiled loop
+    def compiled_pack(self, h):
+        """What a compiled closed loop needs to step this plant with :func:`plant.kernel.comm_step`.
+
+        Parameters
+        ----------
+        h : float
+            Communication step, s (a whole number of ``step_size``).
+
+        Returns
+        -------
+        tuple or None
+            ``(pack, N, k, k_change)``: the kernel's argument tuple, internal steps per communication
+            step, the current internal step and the internal step at which the failed-joint set next
+            changes (a communication step that reaches it must go through :meth:`do_step`); None when
+            the plant steps through the bindings (no C function addresses). After the loop,
+            :meth:`compiled_commit` must be called.
+
+        Raises
+        ------
+        PlantError
+            A bad ``h``.
+        """
+        if self._cfns is None:
+            return None
+        N = self._n_internal(h)
+        qpos, qvel, eef, qfrc, com, linvel, angmom = self._pub_src
+        pack = (self._cfns, self._m_addr, self._d_addr, self._h, self._zero_n, self._bias, self._work,
+                self._jp, self._qvel_arm, self._qfrc_arm, self._qvel_all, qpos, qvel, eef, com, linvel,
+                angmom, self._quat0c, self._com0, self._total_mass, self._meas)
+        return pack, N, self._k, self._next_change
+
+    def compiled_commit(self, k, n_last, code, finite):
+        """Bring the plant's bookkeeping up to a compiled loop's end.
+
+        ``k``: the internal step reached; ``n_last``: internal steps of the last communication step
+        that changed the state (0: none); ``code``: the last :func:`plant.kernel.comm_step` code;
+        ``finite``: whether the last outputs it published were finite. Then raises the
+        :class:`PlantError` that :meth:`do_step` raises for a code 1 or 2.
+        """
+        if n_last:
+            self._dist_steps = int(n_last)
+            self._k = int(k)
+            self.data.time = k * self._h
+            self._outputs_valid = code != 2
+            self.outputs_finite = bool(finite)
+        if code == 1:
+            raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
+        if code == 2:
+            raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * self._h} s")
+
     # ------------------------------------------------------------------ outputs
     def _init_output_layout(self):
         """Persistent views of MuJoCo's arrays that :func:`plant.kernel.publish` reads."""

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from verification.cli import main as cli
+from verification.cosim.compiled import WatchedPlant
 from verification.harness.executors import SerialExecutor
 from verification.harness.falsify import ALPHA_MAX, ALPHA_RTOL
 from verification.harness.monitors import FAIL, PASS, evaluate_arrays
@@ -40,21 +41,22 @@ class _FakePlant:
 
 
 def _replay(err_deg, sc, rule):
-    """Drive a VerdictWatch over a 10 ms error series of the two passive joints; returns its stop."""
+    """Drive the map's watch over a 10 ms error series of the two passive joints; returns its stop."""
     stride = int(round(rule["sample_s"] / sc.comm_step))
     n = (err_deg.shape[0] - 1) * stride + 1
     q = np.zeros((n, sc.n))
     e = np.repeat(err_deg, stride, axis=0)[:n]
     q[:, sc.passive_index] = np.asarray(sc.target) + np.radians(e)
-    w = M.VerdictWatch(_FakePlant(q), sc, rule, verdict_stop=True, tau_max=1e4)
+    watch = M.watch_for(sc, rule, True, slice(0, sc.n))
+    w = WatchedPlant(_FakePlant(q), watch)
     row = np.empty(sc.n)
     try:
         for k in range(n - 1):
             w.outputs_vector(row)
             w.do_step(np.zeros(sc.n), sc.comm_step)
     except Exception as exc:  # the watch stops with the plant's own error
-        assert "map:" in str(exc)
-    return w.stop
+        assert "watch:" in str(exc)
+    return watch.stop
 
 
 def _series(rng, kind):

@@ -47,7 +47,7 @@ def build_pair(scenario: Scenario):
     return plant, ctrl
 
 
-def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
+def run_inprocess(scenario: Scenario, *, pair=None, watch=None, compiled=True) -> Trace:
     """Run ``scenario`` in process and record its trace on the communication grid.
 
     Parameters
@@ -58,7 +58,15 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
         Pre-built objects (e.g. to time the loop without construction). Any objects with the
         ``outputs()``/``do_step`` and ``step``/``outputs()`` methods work (e.g. a recording
         wrapper); a ``FreeFloatingPlant`` with a ``SwingFailureController`` takes the fast path
-        (outputs written straight into the trace rows).
+        (outputs written straight into the trace rows), compiled whole
+        (:func:`verification.cosim.compiled.run_compiled`) where both step through MuJoCo's C
+        functions.
+    watch : verification.cosim.compiled.Watch, optional
+        An early stop: the run ends (status ``"plant stopped ...: watch: ..."``) once it decides;
+        ``watch.stop`` then says why. Needs a pair with ``outputs_vector``/``step_into``.
+    compiled : bool
+        False: step the fast path in Python even where it could be compiled (the reference the
+        compiled loop is tested against).
 
     Returns
     -------
@@ -68,7 +76,9 @@ def run_inprocess(scenario: Scenario, *, pair=None) -> Trace:
     """
     plant, ctrl = pair if pair is not None else build_pair(scenario)
     if hasattr(plant, "outputs_vector") and hasattr(ctrl, "step_into"):
-        status, k_end, signals = _loop_fast(plant, ctrl, scenario)
+        status, k_end, signals = _loop_fast(plant, ctrl, scenario, watch, compiled)
+    elif watch is not None:
+        raise TypeError("run_inprocess: a watch needs a plant with outputs_vector and a controller with step_into")
     else:
         status, k_end, signals = _loop_generic(plant, ctrl, scenario)
     return Trace(np.arange(k_end) * scenario.comm_step, signals, run_meta(scenario, status, "inprocess"))
@@ -78,21 +88,40 @@ def _stopped(t, exc) -> str:
     return f"plant stopped in the step from t={t:.6g} s: {exc}"
 
 
-def _loop_fast(plant, ctrl, scenario):
+def _loop_fast(plant, ctrl, scenario, watch=None, compiled=True):
     """The loop on preallocated trace rows: ``plant.outputs_vector`` fills the plant row, the
     controller's ``step_into`` reads its measurements from it and writes its outputs (tau, s,
     sd, d_hat, e, e_dot, saturated, sigma_min, damping, tau_dist_hat, base_wrench_hat) into the
-    controller row."""
-    h = scenario.comm_step
+    controller row; compiled whole when the pair allows (same rows bit for bit)."""
     n_steps = scenario.n_steps
     sl = plant.output_slices
     rows = np.empty((n_steps + 1, plant.n_outputs))
-    n = ctrl.n
     c_sl = ctrl.output_slices(observer=True)
     crow = np.empty((n_steps + 1, c_sl["size"]))
     gather = ctrl.gather_map(np.concatenate([np.arange(sl[name].start, sl[name].stop) for name in
                                              ("q", "qd", "base_quat", "base_omega", "base_vel")]))
     omap = ctrl.output_map(observer=True)
+    done = None
+    if compiled and isinstance(plant, FreeFloatingPlant) and isinstance(ctrl, SwingFailureController):
+        from .compiled import run_compiled
+        done = run_compiled(plant, ctrl, scenario, rows, crow, gather, omap, watch)
+    if done is not None:
+        status, k_end = done
+    else:
+        if watch is not None:
+            from .compiled import WatchedPlant
+            plant = WatchedPlant(plant, watch)
+        status, k_end = _python_loop(plant, ctrl, scenario, rows, crow, gather, omap)
+    signals = {name: rows[:k_end, sl[name]].copy() for name in PLANT_SIGNALS}
+    signals.update({name: crow[:k_end, c_sl[name]].copy() for name in CONTROLLER_SIGNALS})
+    return status, k_end, signals
+
+
+def _python_loop(plant, ctrl, scenario, rows, crow, gather, omap):
+    """The fast path's loop in Python (any objects with ``outputs_vector`` / ``step_into``)."""
+    h = scenario.comm_step
+    n_steps = scenario.n_steps
+    n = ctrl.n
     outputs_vector, step_into, do_step = plant.outputs_vector, ctrl.step_into, plant.do_step
     isfinite = math.isfinite
     status = "ok"
@@ -115,9 +144,7 @@ def _loop_fast(plant, ctrl, scenario):
             except PlantError as exc:  # diverged: stop like the FMU master stops on Discard
                 status, k_end = _stopped(t, exc), k + 1
                 break
-    signals = {name: rows[:k_end, sl[name]].copy() for name in PLANT_SIGNALS}
-    signals.update({name: crow[:k_end, c_sl[name]].copy() for name in CONTROLLER_SIGNALS})
-    return status, k_end, signals
+    return status, k_end
 
 
 def _loop_generic(plant, ctrl, scenario):

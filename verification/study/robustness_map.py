@@ -26,7 +26,8 @@ linearly between the ends when both are finite, else it is the bracket's midpoin
 still holds at ALPHA_MAX is ``at_top``: alpha* is reported as ">= ALPHA_MAX", never as a number.
 
 Every run is in process (:func:`verification.cosim.inprocess.run_inprocess`) and stops as soon as
-its verdict is decided (:class:`VerdictWatch`): when a joint has been inside the tolerance for
+its verdict is decided (:func:`watch_for`, a :class:`verification.cosim.compiled.Watch`, compiled
+into the loop): when a joint has been inside the tolerance for
 ``dwell`` s from a start <= T on the monitor grid (holds), when a joint is outside it after T
 (cannot hold any more), or on the study's divergence (a torque clip or a passive error above
 :data:`~verification.study.plan.DIVERGED_ERR_DEG`); a run that reaches its end is judged by the
@@ -63,7 +64,7 @@ from .plan import DIVERGED_ERR_DEG, headline_k_n, study_scenario
 __all__ = ["MAP_SCHEMA", "MAP_CONTROLLERS", "SHAPES", "BASES", "FREQUENCIES_HZ", "QUICK_GRID",
            "OBSERVER_ON_GAIN",
            "CACHE_FORMAT", "MapGrid", "convergence_rule", "default_observer_gains", "cell_scenario",
-           "bracket_alpha", "VerdictWatch", "run_cell", "run_map", "map_cli_main"]
+           "bracket_alpha", "watch_for", "run_cell", "run_map", "map_cli_main"]
 
 MAP_SCHEMA = "freeswing-robustness-map/1"
 #: bump when the meaning of a cached run changes
@@ -88,7 +89,6 @@ QUICK_GRID = {"controllers": ("t1-tsmc-1.5", "t1-aftsmc-0.1", "t2-tsmc-1.0", "t2
 #: the requirement whose criterion the map bisects
 CONV_REQ = "CTL-CONV-001"
 _CONV_FORMULA = "eventually[0:{T}](always[0:{dwell}](abs(e_deg) <= {tol}))"
-_DEG = 180.0 / math.pi
 
 
 # =============================================================================== grid
@@ -282,96 +282,6 @@ def bracket_alpha(evaluate) -> dict:
 
 
 # =============================================================================== one run
-class _Stop(Exception):
-    pass
-
-
-class VerdictWatch:
-    """Wraps a plant for :func:`run_inprocess`'s fast loop and stops the run once its verdict is known.
-
-    Parameters
-    ----------
-    plant : FreeFloatingPlant
-    scenario : Scenario
-    rule : dict
-        :func:`convergence_rule`.
-    verdict_stop : bool
-        Stop on a decided verdict (holds / cannot hold); False: stop on divergence only.
-    tau_max : float
-        The controller's torque clip, N.m (a sample at the clip is the study's divergence).
-
-    Attributes
-    ----------
-    stop : str or None
-        ``"holds"``, ``"cannot hold"``, ``"diverged"`` or None (ran to its end).
-    peak_abs_torque_Nm : float
-        max |tau| over active joints and the simulated samples.
-    """
-
-    def __init__(self, plant, scenario, rule: dict, *, verdict_stop: bool, tau_max: float):
-        from plant import PlantError
-        self._plant, self._err = plant, PlantError
-        self._pout, self._pstep = plant.outputs_vector, plant.do_step
-        self.output_slices, self.n_outputs = plant.output_slices, plant.n_outputs
-        qs = plant.output_slices["q"]
-        pas = scenario.passive_index
-        self._qi = np.arange(qs.start, qs.stop)[pas]
-        self._tgt = np.asarray(scenario.target, dtype=float)
-        self._stride = max(1, int(round(rule["sample_s"] / scenario.comm_step)))
-        self._n_T = int(round(rule["T_s"] / rule["sample_s"]))
-        self._n_dwell = int(round(rule["dwell_s"] / rule["sample_s"]))
-        self._tol, self._div = rule["tol_deg"], rule["diverged_deg"]
-        self._verdict = bool(verdict_stop and rule["exact_stop"])
-        self._clip = float(tau_max) * (1.0 - 1e-12)
-        self._start = [None] * len(pas)
-        self._done = [False] * len(pas)
-        self._y = None
-        self._k = 0
-        self.stop = None
-        self.peak_abs_torque_Nm = 0.0
-
-    def outputs_vector(self, row):
-        self._y = self._pout(row)
-        return self._y
-
-    def do_step(self, tau, h):
-        k = self._k
-        self._k = k + 1
-        hi, lo = tau.max(), -tau.min()      # the controller commands 0 at the free-swinging joints
-        ta = hi if hi > lo else lo
-        if ta > self.peak_abs_torque_Nm:
-            self.peak_abs_torque_Nm = float(ta)
-        if ta >= self._clip:
-            self._halt("diverged", f"torque clip at t={k * h:.3f} s")
-        if k % self._stride == 0:
-            e = np.abs(self._y[self._qi] - self._tgt) * _DEG
-            if np.any(e > self._div):
-                self._halt("diverged", f"passive error above {self._div:g} deg at t={k * h:.3f} s")
-            if self._verdict:
-                self._judge(k // self._stride, e, k * h)
-        self._pstep(tau, h)
-
-    def _judge(self, i: int, e, t: float):
-        for j, ej in enumerate(e):
-            if self._done[j]:
-                continue
-            if ej <= self._tol:
-                if self._start[j] is None:
-                    self._start[j] = i
-                if i - self._start[j] >= self._n_dwell and self._start[j] <= self._n_T:
-                    self._done[j] = True
-            else:
-                self._start[j] = None
-                if i + 1 > self._n_T:
-                    self._halt("cannot hold", f"passive joint outside the tolerance at t={t:.3f} s, after T")
-        if all(self._done):
-            self._halt("holds", f"every passive joint within the tolerance for the dwell by t={t:.3f} s")
-
-    def _halt(self, what: str, detail: str):
-        self.stop = what
-        raise self._err(f"map: {what}: {detail}")
-
-
 def _tau_max(scenario) -> float:
     from controller_fmu import ControllerConfig
     p = scenario.param_dict()
@@ -381,6 +291,17 @@ def _tau_max(scenario) -> float:
     return float(np.min(f["tau_max"].default))
 
 
+def watch_for(sc, rule: dict, verdict_stop: bool, q_slice: slice):
+    """The early stop of one map run (:class:`verification.cosim.compiled.Watch`): CTL-CONV-001's
+    verdict as soon as it is decided (``verdict_stop`` and the rule's ``exact_stop``), and the
+    study's divergence (a torque at the clip, a passive error above ``rule["diverged_deg"]``);
+    ``q_slice``: where the plant's output vector holds the joint angles."""
+    from ..cosim.compiled import Watch
+    return Watch(sc, q_slice, sample_s=rule["sample_s"], T_s=rule["T_s"],
+                 dwell_s=rule["dwell_s"], tol_deg=rule["tol_deg"], diverged_deg=rule["diverged_deg"],
+                 tau_max=_tau_max(sc), verdict=bool(verdict_stop and rule["exact_stop"]))
+
+
 def _simulate(sc, rule: dict, verdict_stop: bool) -> dict:
     """One run; ``holds`` from the decided stop or, at the run's end, from the monitor."""
     from ..cosim.inprocess import build_pair, run_inprocess
@@ -388,8 +309,8 @@ def _simulate(sc, rule: dict, verdict_stop: bool) -> dict:
     from ..harness.requirements import load_requirements
     t0 = time.perf_counter()
     plant, ctrl = build_pair(sc)
-    w = VerdictWatch(plant, sc, rule, verdict_stop=verdict_stop, tau_max=_tau_max(sc))
-    tr = run_inprocess(sc, pair=(w, ctrl))
+    w = watch_for(sc, rule, verdict_stop, plant.output_slices["q"])
+    tr = run_inprocess(sc, pair=(plant, ctrl), watch=w)
     rob = None
     if w.stop is None:
         res = evaluate(load_requirements(rule.get("requirements_dir"))[CONV_REQ].criterion, tr)
