@@ -140,3 +140,35 @@ def test_map_non_interval_cells_are_named():
     S = " ".join(map_findings(_doc([dict(c1, holds_at_half_alpha=False), dict(c2, holds_at_half_alpha=True)])))
     assert "not an interval" in S and "TSMC η=1.5, equal, free-flyer, 0.2 Hz" in S and "every one" not in S.split(
         "0.5 α*")[0][-40:]
+
+
+def test_map_clip_sentence_only_where_alpha_star_reaches_the_clip_scale():
+    at_clip = dict(_cell("t1-tsmc-1.5", 53.45, g=62.8, f=0.02), clip_alpha=53.5)
+    below = dict(_cell("t1-aftsmc-0.1", 5.3, g=62.8, f=1.04), clip_alpha=53.5)
+    S = " ".join(map_findings(_doc([at_clip, below])))
+    assert "The torque clip, not the control law, bounds α*" in S
+    assert "within 2% of it in 1 of 2 cells with the observer gain 62.8 1/s (1 at 0.02 Hz)" in S and "α = 53.5" in S
+    # the same cells with alpha* well below the clip scale: no such sentence
+    S = " ".join(map_findings(_doc([dict(at_clip, alpha_star=20.0, alpha_bracket=[20.0, 20.02]), below])))
+    assert "torque clip" not in S
+    # a cell that holds to the top is never "at the clip"
+    S = " ".join(map_findings(_doc([dict(_cell("t2-tsmc-1.0", None, task=2, at_top=True), clip_alpha=60.0)])))
+    assert "torque clip" not in S
+
+
+def test_map_observer_sentence_counts_and_ratios_follow_the_data():
+    off = [_cell("t1-tsmc-1.5", 1.0, f=0.1), _cell("t1-tsmc-1.5", 2.0, f=1.0)]
+    on = [_cell("t1-tsmc-1.5", 30.0, f=0.1, g=62.8), _cell("t1-tsmc-1.5", 1.0, f=1.0, g=62.8)]
+    S = " ".join(map_findings(_doc(off + on)))
+    assert ("raises α* in 1, lowers it in 1 (TSMC η=1.5, equal, free-flyer, 1 Hz: 2 → 1) and leaves it "
+            "unchanged in 0") in S
+    assert "by 0.5–30×, median 15.2×" in S
+
+
+def test_map_observer_sentence_names_the_cells_it_lowers():
+    off = [_cell("t1-aftsmc-0.1", 19.6, f=2.0, base="station"), _cell("t1-tsmc-1.5", 2.0, f=1.0)]
+    on = [_cell("t1-aftsmc-0.1", 6.9, f=2.0, base="station", g=62.8), _cell("t1-tsmc-1.5", 40.0, f=1.0, g=62.8)]
+    S = " ".join(map_findings(_doc(off + on)))
+    assert "lowers it in 1 (AFTSMC η=0.1, equal, station, 2 Hz: 19.6 → 6.9)" in S
+    S = " ".join(map_findings(_doc(off[1:] + on[1:])))
+    assert "lowers it in 0 and" in S

@@ -16,6 +16,8 @@ The thresholds that pick a wording are module constants (stated again in compare
 
 from __future__ import annotations
 
+import numpy as np
+
 __all__ = [
     "SINGULAR_RATIO",
     "CANCEL_RESIDUAL",
@@ -305,7 +307,7 @@ def map_findings(doc: dict) -> list:
             n = len(yes) + len(no) + len(unk)
             if n == 0:
                 continue
-            where = f"({shape} disturbance, {base} base, observer gain {g:g} 1/s)"
+            where = f"({shape} disturbance, {base} base, observer gain {g:.3g} 1/s)"
             rtxt = "; ".join(f"{f:.3g} Hz: {r}" for f, r in ratios)
             if yes and not no and not unk:
                 head = (
@@ -353,13 +355,9 @@ def map_findings(doc: dict) -> list:
     gains = sorted({c["observer_gain"] for c in cells})
     if len(gains) > 1 and gains[0] == 0.0:
         for g in gains[1:]:
-            up = dn = same = 0
-            for c in cells:
-                if c["observer_gain"] != 0.0:
-                    continue
-                o = idx.get((c["key"], g, c["shape"], c["base"], c["frequency_Hz"]))
-                if o is None:
-                    continue
+            up = same = 0
+            down = []
+            for c, o in _observer_pairs(cells, idx, g):
                 cmp_ = _compare(*_alpha(o), *_alpha(c))
                 back = _compare(*_alpha(c), *_alpha(o))
                 if cmp_ and back:
@@ -367,10 +365,57 @@ def map_findings(doc: dict) -> list:
                 elif cmp_:
                     up += 1
                 elif cmp_ is False:
-                    dn += 1
+                    down.append((c, o))
+            ratios = []
+            for c, o in _observer_pairs(cells, idx, g):
+                (o_a, o_e), (c_a, c_e) = _alpha(o), _alpha(c)
+                if o_e and c_e and o_a is not None and c_a:     # both numbers, the reference > 0
+                    ratios.append(o_a / c_a)
+            spread = (f" (where both α* are numbers, by {min(ratios):.3g}–{max(ratios):.3g}×, median "
+                      f"{float(np.median(ratios)):.3g}×)") if ratios else ""
+            named = ""
+            if 0 < len(down) <= 8:
+                from .robustness_map import fmt_alpha
+                named = " (" + "; ".join(
+                    f"{labels[c['key']]}, {c['shape']}, {c['base']}, {c['frequency_Hz']:.3g} Hz: "
+                    f"{fmt_alpha(c)} → {fmt_alpha(o)}" for c, o in down) + ")"
             S.append(
-                f"The disturbance observer (gain {g:g} 1/s) raises α* in {up}, lowers it in {dn} and "
-                f"leaves it "
-                f"unchanged in {same} of the cells it was run in."
+                f"The disturbance observer (gain {g:.3g} 1/s) raises α* in {up}, lowers it in {len(down)}{named} and "
+                f"leaves it unchanged in {same} of the cells it was run in{spread}."
             )
+    S += _clip_findings(cells)
     return S
+
+
+def _observer_pairs(cells, idx, g):
+    for c in cells:
+        if c["observer_gain"] == 0.0:
+            o = idx.get((c["key"], g, c["shape"], c["base"], c["frequency_Hz"]))
+            if o is not None:
+                yield c, o
+
+
+#: a cell whose bracket reaches this fraction of its clip scale is limited by the torque clip
+CLIP_NEAR = 0.98
+
+
+def _clip_findings(cells) -> list:
+    """Cells whose alpha* sits at the scale where the disturbance alone needs the whole torque clip."""
+    at = [c for c in cells if c.get("clip_alpha") and not c["at_top"] and c["alpha_star"] is not None
+          and c["alpha_bracket"][1] >= CLIP_NEAR * c["clip_alpha"]]
+    if not at:
+        return []
+    parts = []
+    for g in sorted({c["observer_gain"] for c in at}):
+        sel = [c for c in at if c["observer_gain"] == g]
+        per_f = {}
+        for c in sel:
+            per_f.setdefault(c["frequency_Hz"], []).append(c)
+        of = sum(1 for c in cells if c["observer_gain"] == g)
+        parts.append(f"{_count(len(sel), of, 'cells')} with the observer gain {g:.3g} 1/s ("
+                     + ", ".join(f"{len(v)} at {f:.3g} Hz" for f, v in sorted(per_f.items())) + ")")
+    clips = sorted({round(c["clip_alpha"], 3) for c in at})
+    return [f"The torque clip, not the control law, bounds α* where it reaches the scale τ_max / max|A_i| at which "
+            f"the disturbance on its largest active joint alone needs the whole clip (α = "
+            f"{', '.join(f'{x:g}' for x in clips)}): α* is within {1 - CLIP_NEAR:.0%} of it in "
+            + "; ".join(parts) + "."]

@@ -82,7 +82,7 @@ def plot_alpha_star(cells: list, path, *, top: float) -> Path:
             ax.set_ylim(ymin * 0.8, top * 1.5)
             ax.set_xlabel("disturbance frequency (Hz)")
             ax.set_ylabel("α* (critical disturbance scale)")
-            ax.set_title(f"task {task}, observer gain {g:g} 1/s" + (" (off)" if g == 0 else ""), fontsize=10)
+            ax.set_title(f"task {task}, observer gain {g:.3g} 1/s" + (" (off)" if g == 0 else ""), fontsize=10)
             ax.grid(True, which="both", lw=0.3)
             ax.legend(fontsize=5.5, ncol=2, loc="lower left")
     fig.suptitle("α*(f): largest disturbance scale meeting CTL-CONV-001 (▲ holds at the top, "

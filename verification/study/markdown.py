@@ -327,7 +327,7 @@ def map_section(doc: dict, figures=()) -> str:
     idx = {(c["key"], c["observer_gain"], c["shape"], c["base"], c["frequency_Hz"]): c for c in cells}
     for task in sorted({c["task"] for c in cells}):
         for g in sorted({c["observer_gain"] for c in cells}):
-            L.append(f"**Task {task}, observer gain {g:g} 1/s{' (off)' if g == 0 else ''}**\n")
+            L.append(f"**Task {task}, observer gain {g:.3g} 1/s{' (off)' if g == 0 else ''}**\n")
             L.append("| controller | shape | base | " + " | ".join(f"{f:.3g} Hz" for f in fs) + " |")
             L.append("|---|---|---|" + "---|" * len(fs))
             rows = sorted({(c["key"], c["shape"], c["base"]) for c in cells if c["task"] == task

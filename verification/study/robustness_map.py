@@ -41,7 +41,14 @@ each worker reads and writes the cache itself). Each run's result is cached in `
 and the content hash of the FMU sources), so a killed map goes on where it stopped; an entry that
 does not parse or does not match its fingerprint is recomputed, never trusted.
 
-Output: ``<out>/map.json`` (:data:`MAP_SCHEMA`), one entry per cell in ``cells``.
+Output: ``<out>/map.json`` (:data:`MAP_SCHEMA`), one entry per cell in ``cells``: ``task``,
+``controller``, ``eta``, ``key``, ``observer_gain`` (1/s), ``shape``, ``base``, ``frequency_Hz``,
+``alpha_star`` (null when not bracketed), ``alpha_bracket`` [lo, hi] (hi null at the top),
+``at_top``, ``note``, ``clip_alpha`` (the scale at which the disturbance on its largest active
+joint alone equals the torque clip: no law holds beyond it), ``peak_alpha`` and
+``peak_at_half_alpha_Nm`` (N.m; the run at 0.5 alpha*), ``holds_at_half_alpha``, ``runs`` (every
+bisection run: alpha, holds, stop, t_end_s, peak_abs_torque_Nm), ``simulations``, ``cached``,
+``wall_s``.
 """
 
 from __future__ import annotations
@@ -403,6 +410,7 @@ def run_cell(cell: dict, settings: dict) -> dict:
     runs = [{"alpha": a, "holds": r["holds"], "stop": r["stop"], "t_end_s": r["t_end_s"],
              "peak_abs_torque_Nm": r["peak_abs_torque_Nm"]} for a, r in b["runs"].items()]
     return {"task": task, "controller": law, "eta": eta, "key": cell["key"],
+            "clip_alpha": _clip_alpha(sc1),
             "observer_gain": cell["observer_gain"], "shape": cell["shape"], "base": cell["base"],
             "frequency_Hz": cell["frequency_Hz"], "alpha_star": b["alpha_star"],
             "alpha_bracket": b["alpha_bracket"], "at_top": b["at_top"], "note": b["note"],
@@ -410,6 +418,16 @@ def run_cell(cell: dict, settings: dict) -> dict:
             "holds_at_half_alpha": pk["holds"], "runs": runs,
             "simulations": stats["computed"], "cached": stats["cached"],
             "wall_s": time.perf_counter() - t0}
+
+
+def _clip_alpha(sc) -> float | None:
+    """The scale alpha at which the disturbance (amplitude + |bias|) on its largest active joint alone
+    equals the controller's torque clip: beyond it no law can cancel it (None: no disturbance)."""
+    pas = set(int(i) for i in sc.passive_index)
+    amp = np.broadcast_to(np.abs(np.asarray(sc.dist_amplitude, float)), (sc.n,))
+    bias = np.broadcast_to(np.abs(np.asarray(sc.dist_bias, float)), (sc.n,))
+    d = max((amp[i] + bias[i] for i in range(sc.n) if i not in pas), default=0.0)
+    return float(_tau_max(sc) / d) if d > 0 else None
 
 
 def _code_hash() -> str:
