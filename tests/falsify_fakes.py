@@ -151,7 +151,8 @@ status = "approved"
 
 class DyingRunner:
     """The fake runner, except that the first attempt at a scenario whose name contains ``victim``
-    kills its worker process (``os._exit``), as a crashed or pre-empted cluster node would.
+    kills its worker process (``os._exit``), as a crashed or pre-empted cluster node would, once some
+    other scenario has finished (so the death falls mid-campaign whatever order the workers start in).
 
     The first attempt is detected through a marker file created with ``O_EXCL`` (atomic across
     processes): later attempts find it and run normally. Every call appends ``start``/``done``
@@ -167,10 +168,23 @@ class DyingRunner:
         with open(os.path.join(self.marker_dir, "calls.log"), "a") as fh:
             fh.write(f"{what} {name} {os.getpid()}\n")
 
+    def _wait_for_another_done(self, timeout_s=30.0):
+        """Die mid-campaign: not before some other scenario has finished (in another worker)."""
+        import os
+        import time
+        log = os.path.join(self.marker_dir, "calls.log")
+        t_end = time.monotonic() + timeout_s
+        while time.monotonic() < t_end:
+            with open(log) as fh:
+                if any(ln.startswith("done ") and self.victim not in ln for ln in fh):
+                    return
+            time.sleep(0.02)
+
     def __call__(self, scenario):
         import os
         self._log("start", scenario.name)
-        if self.victim in scenario.name:
+        if self.victim in scenario.name and not os.path.exists(os.path.join(self.marker_dir, "died")):
+            self._wait_for_another_done()
             try:
                 fd = os.open(os.path.join(self.marker_dir, "died"), os.O_CREAT | os.O_EXCL | os.O_WRONLY)
             except FileExistsError:

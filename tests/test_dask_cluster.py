@@ -188,7 +188,9 @@ def test_worker_killed_mid_campaign_is_retried_nothing_lost_or_doubled(cluster, 
     dones = [c for c in calls if c[0] == "done" and victim in c[1]]
     assert [c[2] for c in starts].count(died_pid) == 1 and died_pid not in [c[2] for c in dones]
     assert len(dones) == 1 and dones[0][2] != died_pid
-    assert calls.index(starts[0]) > 0                          # other units ran before it
+    other_done = [i for i, c in enumerate(calls) if c[0] == "done" and victim not in c[1]]
+    retry = next(i for i, c in enumerate(calls) if c[0] == "start" and victim in c[1] and c[2] != died_pid)
+    assert other_done and other_done[0] < retry                # mid-campaign: another unit had finished
     client.wait_for_workers(2, timeout=60)
     pids_after = set(client.run(lambda: __import__("os").getpid()).values())
     assert pids_after != pids_before and int(died_pid) in pids_before
