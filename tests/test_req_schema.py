@@ -84,6 +84,16 @@ status = "approved"
 '''
 
 
+#: the trace criterion of BASE's CTL-X-001 (a checks-only acceptance replaces it)
+_CRIT = (
+    '  formula = "eventually[0:{T}](always[0:{dwell}](abs(e) <= {tol}))"\n'
+    '  params = { T = 4.0, dwell = 1.0, tol = 0.5 }\n'
+    '  signals = { e = "passive[*].err_deg" }\n'
+    '  horizon_min_s = 5.0\n'
+    '  sample_s = 0.05\n'
+)
+
+
 def _sub(old, new):
     def f(text):
         assert old in text, old
@@ -154,6 +164,9 @@ CASES = {
         _chain(_sub("dist_amplitude_Nm = [0.0, 10.0]", "dist_accel_radps2 = [0.0, 0.28]"),
                _sub("plant_step_s = 0.05 }", "plant_step_s = 0.05, disturbance = { amplitude_Nm = [1.0, 2.0] } }")),
         "CTL-X-001", "scenarios.base"),
+    "checks-only-acceptance-empty": (_sub(_CRIT, "  checks = []\n"), "CTL-X-001", "acceptance.checks"),
+    "checks-only-acceptance-unknown-check": (_sub(_CRIT, '  checks = ["map-margin"]\n'), "CTL-X-001",
+                                             "acceptance.checks"),
     "req-is-a-table-not-an-array": (lambda t: t.replace("[[req]]", "[req]", 1).split("[[req]]")[0], "", "req"),
 }
 
@@ -296,3 +309,16 @@ def test_profile_matches_the_study_scenarios_and_their_truth_model_inertias():
     mujoco.mj_solveM(truth, d, minv, np.eye(truth.nv))
     i_eff = 1.0 / np.diag(minv)[6:13]
     np.testing.assert_allclose(i_eff, I_EFF_KGM2, rtol=5e-3)
+
+
+def test_checks_only_acceptance_is_judged_by_its_checks(tmp_path):
+    text = _sub(_CRIT, '  checks = ["map-flight-margin"]\n')(BASE)
+    reqs = parse_requirements(text, "base.toml")
+    r = reqs["CTL-X-001"]
+    assert r.criterion is None and r.checks == ("map-flight-margin",)
+
+
+def test_shipped_map_requirements_are_checks_on_the_map():
+    reqs = load_requirements()
+    assert reqs["CTL-ROB-002"].checks == ("map-same-eta-margin",) and reqs["CTL-ROB-002"].criterion is None
+    assert reqs["CTL-ROB-003"].checks == ("map-flight-margin",) and reqs["CTL-ROB-003"].parents == ("MIS-001",)

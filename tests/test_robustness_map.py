@@ -211,17 +211,22 @@ def test_one_cell_end_to_end(tmp_path, base):
 
 
 # --------------------------------------------------------------------------- CTL-ROB-002 and the report
-def _claim_doc(alpha_aftsmc, alpha_tsmc, *, freqs=M.FREQUENCIES_HZ, complete=True, top=()):
+def _claim_doc(alpha_aftsmc, alpha_tsmc, *, freqs=M.FREQUENCIES_HZ, complete=True, top=(), flight=None):
     cells = []
-    for key, a in (("t1-aftsmc-0.1", alpha_aftsmc), ("t1-tsmc-0.1", alpha_tsmc), ("t1-tsmc-1.5", alpha_tsmc),
-                   ("t2-aftsmc-0.05", alpha_aftsmc), ("t2-tsmc-1.0", alpha_tsmc)):
+    keyed = [(key, a, 0.0) for key, a in (("t1-aftsmc-0.1", alpha_aftsmc), ("t1-tsmc-0.1", alpha_tsmc),
+                                          ("t1-tsmc-1.5", alpha_tsmc), ("t2-aftsmc-0.05", alpha_aftsmc),
+                                          ("t2-tsmc-1.0", alpha_tsmc))]
+    if flight is not None:      # the flight configuration's cells, at the flight observer gain
+        from controller_fmu.observer import FLIGHT_GAIN
+        keyed += [("t1-aftsmc-0.3", flight, FLIGHT_GAIN), ("t2-aftsmc-0.3", flight, FLIGHT_GAIN)]
+    for key, a, g in keyed:
         task, law, eta = M.MAP_CONTROLLERS[key]
         for s in M.SHAPES:
             for b in M.BASES:
                 for f in freqs:
                     at_top = key in top
                     cells.append({"key": key, "task": task, "controller": law, "eta": eta,
-                                  "observer_gain": 0.0, "shape": s, "base": b, "frequency_Hz": f,
+                                  "observer_gain": g, "shape": s, "base": b, "frequency_Hz": f,
                                   "at_top": at_top,
                                   "alpha_star": None if at_top else a(f),
                                   "alpha_bracket": [64.0, None] if at_top else [a(f), a(f) * 1.001],
@@ -244,6 +249,62 @@ def test_map_claim_verdicts():
     assert map_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, top=("t1-tsmc-0.1",)))["verdict"] == FAIL
     both = map_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, top=("t1-tsmc-0.1", "t1-aftsmc-0.1")))
     assert both["verdict"] == "INCONCLUSIVE" and "no decided pair" in both["detail"]
+
+
+@pytest.mark.req("CTL-ROB-003")
+def test_flight_margin_claim_verdicts():
+    from verification.study.map_claim import flight_margin_claim
+    ok = flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 4.0 if f > 1.5 else 30.0))
+    assert ok["uid"] == "CTL-ROB-003" and ok["verdict"] == PASS and "64 of 64 cells" in ok["detail"]
+    assert "lowest: t1-aftsmc-0.3 4 at 2 Hz" in ok["detail"]
+    low = flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 1.9 if f > 1.5 else 30.0))
+    assert low["verdict"] == FAIL and "56 of 64" in low["detail"] and "1.9 at 2 Hz" in low["detail"]
+    top = flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 1.0,
+                                         top=("t1-aftsmc-0.3", "t2-aftsmc-0.3")))
+    assert top["verdict"] == PASS and ">= 64" in top["detail"]        # holding at the top holds
+    assert flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4))["verdict"] == "INCONCLUSIVE"
+    part = flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 4.0, complete=False))
+    assert part["verdict"] == "INCONCLUSIVE" and "incomplete" in part["detail"]
+
+
+def test_verify_takes_the_map_requirements_verdicts_from_the_map(tmp_path, capsys):
+    import verify_fakes as F
+    from verification.cli import main as cli_main
+    from verification.fmu.build import content_hash
+    from verification.harness.verify import cli_main as verify_main
+    kw = dict(runner=F.fake_runner, extra_runners={"inprocess": F.fake_runner}, checks=F.fake_checks())
+    args = ["--only", "CTL-ROB-002", "--only", "CTL-ROB-003", "--workers", "1"]
+
+    def verdicts(out):
+        ev = {u: json.loads((out / "evidence" / f"{u}.json").read_text()) for u in ("CTL-ROB-002", "CTL-ROB-003")}
+        junit = (out / "junit.xml").read_text()
+        return {u: (e["verdict"], e["checks"][0]["detail"]) for u, e in ev.items()}, junit
+
+    # no map: INCONCLUSIVE, saying how to make one
+    assert verify_main(["--out", str(tmp_path / "verify")] + args, **kw) == 0
+    v, _ = verdicts(tmp_path / "verify")
+    assert v["CTL-ROB-002"][0] == "INCONCLUSIVE" and "freeswing compare --map" in v["CTL-ROB-002"][1]
+    # a map of the current sources: the verdicts are the map's, in the evidence and the JUnit file
+    m = tmp_path / "mymap"
+    m.mkdir()
+    doc = _claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 1.5 if f > 1.5 else 30.0)
+    (m / "map.json").write_text(json.dumps(dict(doc, code_hash=content_hash())))
+    assert verify_main(["--out", str(tmp_path / "verify"), "--map", str(m)] + args, **kw) == 0
+    v, junit = verdicts(tmp_path / "verify")
+    assert v["CTL-ROB-002"][0] == PASS and "32 of 32 cell pairs hold" in v["CTL-ROB-002"][1]
+    assert str(m / "map.json") in v["CTL-ROB-002"][1]
+    assert v["CTL-ROB-003"][0] == FAIL and "1.5 at 2 Hz" in v["CTL-ROB-003"][1]
+    assert 'name="CTL-ROB-003' in junit and "<failure" in junit
+    # a map of other sources is not evidence for these
+    (m / "map.json").write_text(json.dumps(dict(doc, code_hash="0" * 16)))
+    assert verify_main(["--out", str(tmp_path / "verify"), "--map", str(m)] + args, **kw) == 0
+    v, _ = verdicts(tmp_path / "verify")
+    assert v["CTL-ROB-002"][0] == "INCONCLUSIVE" and "other FMU sources" in v["CTL-ROB-002"][1]
+    # a --map that is not a folder: one line, exit 2
+    capsys.readouterr()
+    assert cli_main(["verify", "--map", str(tmp_path / "nowhere")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--map" in err[0] and "not a folder" in err[0]
 
 
 def test_report_panel_shows_the_map(tmp_path):

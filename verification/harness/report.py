@@ -377,13 +377,15 @@ def _previous_evidence(out_dir: Path) -> dict:
 
 
 #: requirements whose panel shows the robustness map (map.json of ``freeswing compare --map``)
-MAP_PANEL_UIDS = ("MIS-003", "CTL-ROB-002")
+MAP_PANEL_UIDS = ("MIS-003", "CTL-ROB-002", "CTL-ROB-003")
 
 
 def _map_panel(map_dir, tmp: Path) -> dict | None:
-    """The robustness map's panel: its figures copied into ``tmp/map/``, the CTL-ROB-002 verdict
-    computed from map.json (:func:`verification.study.map_claim.map_claim`); None without a map."""
-    from ..study.map_claim import ORDERING_PAIRS, map_claim
+    """The robustness map's panel: its figures copied into ``tmp/map/``, the CTL-ROB-002 and
+    CTL-ROB-003 claims computed from map.json (:mod:`verification.study.map_claim`; the matrix's
+    verdicts of those requirements come from the same functions, run as checks) and the paper's
+    ordering; None without a map."""
+    from ..study.map_claim import ORDERING_PAIRS, flight_margin_claim, map_claim
     from ..study.run import load_map
     doc = load_map(map_dir) if map_dir is not None else None
     if doc is None:
@@ -398,7 +400,8 @@ def _map_panel(map_dir, tmp: Path) -> dict | None:
     cells = [c for c in doc.get("cells", []) if c is not None]
     return {"path": str(Path(map_dir) / "map.json"), "complete": bool(doc.get("complete")), "n_cells": len(cells),
             "simulations": doc.get("simulations"), "generated_at": doc.get("generated_at"),
-            "claim": map_claim(doc), "ordering": map_claim(doc, ORDERING_PAIRS), "figures": figs}
+            "claims": [map_claim(doc), flight_margin_claim(doc)], "ordering": map_claim(doc, ORDERING_PAIRS),
+            "figures": figs}
 
 
 def write_report(out_dir, reqs: RequirementSet, campaign, prov: dict, *, command: str = "",
@@ -425,7 +428,7 @@ def write_report(out_dir, reqs: RequirementSet, campaign, prov: dict, *, command
         Folder of a robustness map (``map.json`` and its figures from ``freeswing compare --map``);
         default: ``compare/`` beside the report (``out/compare`` for a report in ``out/report``).
         When it holds a map.json, the panels of :data:`MAP_PANEL_UIDS` show its figures and the
-        CTL-ROB-002 verdict computed from it (HTML only: the evidence JSON is unchanged).
+        claims computed from it (the verdicts themselves come from the map checks of the campaign).
     """
     out_dir = Path(out_dir)
     outcomes = campaign.outcomes

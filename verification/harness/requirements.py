@@ -38,8 +38,10 @@ A requirement file holds an array of ``[[req]]`` tables (docs/verification.md §
       [req.scenarios.variants.tsmc]   # a second run of every scenario with fields changed,
       controller = "TSMC"             # referenced by signals as "tsmc:passive[*].err_deg"
 
-A requirement without ``acceptance`` is verified through its children (a parent requirement).
-All problems are collected; the error raised names the first one in one line
+A requirement without ``acceptance`` is verified through its children (a parent requirement); one
+whose ``acceptance`` holds only ``checks = [...]`` is judged by those checks alone (the robustness
+map's requirements: ``map-same-eta-margin``, ``map-flight-margin``). All problems are collected;
+the error raised names the first one in one line
 ``FILE: requirement UID: field 'FIELD': what is wrong; allowed: ...``.
 """
 
@@ -101,6 +103,10 @@ PROFILE_DIMS = ("dist_accel_radps2", "dist_bias_accel_radps2")
 KNOWN_CHECKS = {
     "fmu-validate": "both FMUs pass fmpy's validation of their modelDescription.xml",
     "ssp-second-master": "the SSP system runs in a second FMI master (libcosimpy) and matches fmpy",
+    "map-same-eta-margin": "the robustness map (map.json of `freeswing compare --map`): alpha* of AFTSMC "
+                           "eta = 0.1 >= alpha* of TSMC eta = 0.1 in every cell pair, observer off (task 1)",
+    "map-flight-margin": "the robustness map: alpha* of the flight configuration (AFTSMC eta = 0.3, the "
+                         "observer at its flight gain) >= 2 in every cell, both tasks",
 }
 VARIANT_RUNNERS = ("cosim", "inprocess")
 
@@ -415,11 +421,16 @@ class _Checker:
         for k in sorted(set(acc) - _ACC):
             self.add(uid, f"acceptance.{k}", f"unknown field; allowed: {', '.join(sorted(_ACC))}")
             bad = True
-        for k in _ACC_REQUIRED:
+        checks_only = set(acc) == {"checks"}        # judged by its checks alone: no trace criterion
+        for k in () if checks_only else _ACC_REQUIRED:
             if k not in acc:
                 self.add(uid, f"acceptance.{k}", "missing (required)")
                 bad = True
         checks = acc.get("checks", [])
+        if checks_only and not checks:
+            self.add(uid, "acceptance.checks", f"is empty; allowed: a criterion (formula, params, signals, "
+                                               f"horizon_min_s) or at least one check of {', '.join(KNOWN_CHECKS)}")
+            bad = True
         if not isinstance(checks, list) or not all(isinstance(c, str) for c in checks):
             self.add(uid, "acceptance.checks", f"must be a list of check names; allowed: {', '.join(KNOWN_CHECKS)}")
             checks, bad = [], True
@@ -427,7 +438,7 @@ class _Checker:
             if c not in KNOWN_CHECKS:
                 self.add(uid, "acceptance.checks", f"unknown check {c!r}; allowed: {', '.join(KNOWN_CHECKS)}")
                 bad = True
-        if bad:
+        if bad or checks_only:
             return None, checks
         try:
             crit = compile_criterion(acc["formula"], acc["params"], acc["signals"], acc["horizon_min_s"],

@@ -1,6 +1,7 @@
 """What runs one scenario (:class:`CosimRunner`: the FMU co-simulation, :class:`InprocessRunner`:
-the in-process loop; both picklable) and the whole-FMU checks a requirement can name
-(:data:`CHECKS`: fmu-validate, ssp-second-master).
+the in-process loop; both picklable) and the non-trace checks a requirement can name
+(:data:`CHECKS`: fmu-validate, ssp-second-master on the FMUs; map-same-eta-margin, map-flight-margin
+on the robustness map).
 """
 
 from __future__ import annotations
@@ -102,8 +103,20 @@ def _check_ssp_second_master(fmu_dir):
     return (PASS if diff <= SSP_CHECK_TOL_RAD else FAIL), detail
 
 
-#: check name -> function(fmu_dir) -> (verdict, detail)
-CHECKS = {"fmu-validate": _check_fmu_validate, "ssp-second-master": _check_ssp_second_master}
+def map_checks(map_dir) -> dict:
+    """The robustness map's checks (``map-same-eta-margin``, ``map-flight-margin``) reading the map in
+    ``map_dir`` (None: no map), as check functions(fmu_dir) -> (verdict, detail)."""
+    from ..study.map_claim import MAP_CHECKS, check_from_map
+
+    def bound(name):
+        return lambda fmu_dir: check_from_map(name, map_dir)
+    return {name: bound(name) for name in MAP_CHECKS}
+
+
+#: check name -> function(fmu_dir) -> (verdict, detail); the map's checks without a map here
+#: (``freeswing verify`` binds them to its ``--map`` folder: :func:`map_checks`)
+CHECKS = {"fmu-validate": _check_fmu_validate, "ssp-second-master": _check_ssp_second_master,
+          **map_checks(None)}
 
 
 def _run_check(name, fmu_dir, checks=None):

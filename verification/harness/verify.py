@@ -58,6 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="verify only this requirement (repeatable)")
     p.add_argument("--reqif", default=None, metavar="FILE",
                    help="also write the requirements and verdicts as ReqIF 1.2 to FILE")
+    p.add_argument("--map", default=None, metavar="DIR",
+                   help="folder of a robustness map (map.json of `freeswing compare --map`) that judges the "
+                        "map's requirements (default: compare/ beside the report folder)")
     return p
 
 
@@ -116,9 +119,17 @@ class _Bar:
 
 def run_verify(reqs, out, runner, *, seed=0, quick=False, workers=1, scheduler=None, only=None,
                fmu_dir=None, progress=False, command="", requirements_dir=None, extra_runners=None,
-               checks=None, runner_name="cosim"):
-    """Run a campaign and write its report; returns the Campaign (tests call this directly)."""
+               checks=None, runner_name="cosim", map_dir=None):
+    """Run a campaign and write its report; returns the Campaign (tests call this directly).
+
+    ``map_dir``: the robustness map that the checks ``map-same-eta-margin`` / ``map-flight-margin``
+    read and the report's map panel shows (default: ``compare/`` beside ``out``); ``checks`` (name
+    -> function(fmu_dir)) overrides any check, these included.
+    """
     from .campaign import plan_campaign
+    from .runners import map_checks
+    map_dir = Path(out).parent / "compare" if map_dir is None else Path(map_dir)
+    checks = {**map_checks(map_dir), **(checks or {})}
     t0 = time.perf_counter()
     n_units = len(plan_campaign(reqs, seed=seed, quick=quick, only=only))
     bar = _Bar(n_units, enabled=progress)
@@ -133,7 +144,7 @@ def run_verify(reqs, out, runner, *, seed=0, quick=False, workers=1, scheduler=N
     fals = load_falsification(out.parent / "falsify", reqs)
     t1 = time.perf_counter()
     write_report(out, reqs, camp, prov, command=command, falsification=fals,
-                 requirements_dir=requirements_dir,
+                 requirements_dir=requirements_dir, map_dir=map_dir,
                  wall_info={"wall_s": t1 - t0, "workers": getattr(ex, "workers", workers), **camp.timing})
     camp.timing["report_s"] = time.perf_counter() - t1
     return camp
@@ -211,6 +222,10 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     if reqif:
         from .reqif import check_reqif_path
         check_reqif_path(reqif)
+    map_dir = getattr(o, "map", None)
+    if map_dir is not None and not Path(map_dir).is_dir():
+        raise FreeswingInputError(f"--map {map_dir}: not a folder; allowed: the --out folder of "
+                                  "`freeswing compare --map` (holding map.json)")
     req_dir = getattr(o, "requirements", None)
     reqs = load_requirements(req_dir)
     only = getattr(o, "only", None)
@@ -227,7 +242,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     camp = run_verify(reqs, out, runner, seed=seed, quick=bool(getattr(o, "quick", False)), workers=workers,
                       scheduler=getattr(o, "scheduler", None), only=only, fmu_dir=fmu_dir,
                       progress=True, command=shlex.join(argv), requirements_dir=req_dir,
-                      extra_runners=extra_runners, checks=checks, runner_name=runner_name)
+                      extra_runners=extra_runners, checks=checks, runner_name=runner_name, map_dir=map_dir)
     _summary(reqs, camp, out, time.perf_counter() - t0)
     if reqif:
         from .reqif import write_reqif

@@ -1,22 +1,31 @@
-"""The verdict of CTL-ROB-002 (requirements/robustness.toml), computed from a robustness map.
+"""The verdicts of the robustness map's requirements (requirements/robustness.toml), computed from a
+map (map.json of ``freeswing compare --map``).
 
-CTL-ROB-002 is CTL-ROB-001's claim as a margin over a region: with the observer off, AFTSMC at
-eta = 0.1 tolerates at least the disturbance scale of TSMC at the same eta = 0.1 (task 1) in every
-cell of the band, for both disturbance shapes and both bases: alpha*(AFTSMC 0.1) >= alpha*(TSMC 0.1).
-(CTL-ROB-001 asks that TSMC fail where AFTSMC converges, which small disturbances defeat; the
-margin comparison does not depend on where in the envelope one looks.)
+CTL-ROB-002 (:func:`map_claim`) is CTL-ROB-001's claim as a margin over a region: with the observer
+off, AFTSMC at eta = 0.1 tolerates at least the disturbance scale of TSMC at the same eta = 0.1
+(task 1) in every cell of the band, for both disturbance shapes and both bases:
+alpha*(AFTSMC 0.1) >= alpha*(TSMC 0.1). (CTL-ROB-001 asks that TSMC fail where AFTSMC converges,
+which small disturbances defeat; the margin comparison does not depend on where in the envelope one
+looks.) A pair where both hold at the bracket's top (alpha* >= ALPHA_MAX for both) does not
+contradict the statement and is counted apart. :func:`map_claim` takes other pairs too (compare.md
+and the report use it for the paper's small-against-large ordering, which is not a requirement).
 
-A pair where both hold at the bracket's top (alpha* >= ALPHA_MAX for both) does not contradict
-the statement and is counted apart. The verdict is PASS when every pair holds, FAIL when one does
-not (the worst cell is named), INCONCLUSIVE when the map does not cover the requirement's grid
-(incomplete map, a missing pair, fewer than 8 frequencies spanning 0.02-2 Hz, a shape or a base
-missing). :func:`map_claim` takes other pairs too (compare.md and the report use it for the
-paper's small-against-large ordering, which is not a requirement).
+CTL-ROB-003 (:func:`flight_margin_claim`) is the flight configuration's margin: AFTSMC at eta = 0.3
+with the observer at its flight gain keeps alpha* >= :data:`FLIGHT_MIN_ALPHA` in every cell of both
+tasks (a cell that holds at the top counts as holding).
+
+Each verdict is PASS when every pair / cell holds, FAIL when one does not (the worst is named),
+INCONCLUSIVE when the map does not cover the requirement's grid (incomplete map, a missing cell,
+fewer than 8 frequencies spanning 0.02-2 Hz, a shape or a base missing). :func:`check_from_map` is
+the form ``freeswing verify`` runs them in (the checks ``map-same-eta-margin`` and
+``map-flight-margin``): it also refuses a map computed on other FMU sources than the current ones.
 """
 
 from __future__ import annotations
 
-__all__ = ["MAP_REQ", "MAP_REQ_PAIRS", "ORDERING_PAIRS", "MIN_FREQUENCIES", "BAND_HZ", "map_claim"]
+__all__ = ["MAP_REQ", "MAP_REQ_PAIRS", "ORDERING_PAIRS", "MIN_FREQUENCIES", "BAND_HZ", "map_claim",
+           "FLIGHT_REQ", "FLIGHT_KEYS", "FLIGHT_MIN_ALPHA", "flight_margin_claim", "MAP_CHECKS",
+           "check_from_map"]
 
 MAP_REQ = "CTL-ROB-002"
 MAP_REQ_PAIRS = (("t1-aftsmc-0.1", "t1-tsmc-0.1"),)
@@ -24,6 +33,11 @@ MAP_REQ_PAIRS = (("t1-aftsmc-0.1", "t1-tsmc-0.1"),)
 ORDERING_PAIRS = (("t1-aftsmc-0.1", "t1-tsmc-1.5"), ("t2-aftsmc-0.05", "t2-tsmc-1.0"))
 MIN_FREQUENCIES = 8
 BAND_HZ = (0.02, 2.0)
+FLIGHT_REQ = "CTL-ROB-003"
+#: the flight configuration's cells: AFTSMC eta = 0.3 on each task
+FLIGHT_KEYS = ("t1-aftsmc-0.3", "t2-aftsmc-0.3")
+#: the margin CTL-ROB-003 asks of the flight configuration: twice the study's disturbance (6 dB)
+FLIGHT_MIN_ALPHA = 2.0
 
 
 def _alpha(c):
@@ -58,16 +72,7 @@ def map_claim(doc: dict, pairs=MAP_REQ_PAIRS) -> dict:
     bad = [p for p in pairs if p["holds"] is False]
     good = [p for p in pairs if p["holds"] is True]
     top = [p for p in pairs if p["holds"] is None]
-    in_band = [f for f in fs if BAND_HZ[0] <= f <= BAND_HZ[1]]
-    gaps = []
-    if not doc or not doc.get("complete", False):
-        gaps.append("the map is incomplete")
-    spans = bool(in_band) and min(in_band) <= BAND_HZ[0] and max(in_band) >= BAND_HZ[1]
-    if len(in_band) < MIN_FREQUENCIES or not spans:
-        gaps.append(f"{len(in_band)} frequencies in {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz "
-                    f"(need >= {MIN_FREQUENCIES} spanning the band)")
-    if set(shapes) != {"equal", "shoulder"} or set(bases) != {"free-flyer", "station"}:
-        gaps.append(f"shapes {shapes}, bases {bases} (need both of each)")
+    gaps = _coverage_gaps(doc, fs, shapes, bases)
     if missing:
         gaps.append(f"{missing} cells of a pair missing")
     head = (f"{len(good)} of {len(pairs)} cell pairs hold, {len(bad)} do not, "
@@ -85,3 +90,91 @@ def map_claim(doc: dict, pairs=MAP_REQ_PAIRS) -> dict:
         verdict, detail = "PASS", head
     uid = MAP_REQ if tuple(which) == MAP_REQ_PAIRS else None
     return {"uid": uid, "verdict": verdict, "detail": detail, "pairs": pairs}
+
+
+def _coverage_gaps(doc, fs, shapes, bases) -> list:
+    """What keeps the map from covering a requirement's grid (empty: it does)."""
+    in_band = [f for f in fs if BAND_HZ[0] <= f <= BAND_HZ[1]]
+    gaps = []
+    if not doc or not doc.get("complete", False):
+        gaps.append("the map is incomplete")
+    spans = bool(in_band) and min(in_band) <= BAND_HZ[0] and max(in_band) >= BAND_HZ[1]
+    if len(in_band) < MIN_FREQUENCIES or not spans:
+        gaps.append(f"{len(in_band)} frequencies in {BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz "
+                    f"(need >= {MIN_FREQUENCIES} spanning the band)")
+    if set(shapes) != {"equal", "shoulder"} or set(bases) != {"free-flyer", "station"}:
+        gaps.append(f"shapes {shapes}, bases {bases} (need both of each)")
+    return gaps
+
+
+def _flight_gain() -> float:
+    from controller_fmu.observer import FLIGHT_GAIN
+    return float(FLIGHT_GAIN)
+
+
+def flight_margin_claim(doc: dict, keys=FLIGHT_KEYS, min_alpha: float = FLIGHT_MIN_ALPHA,
+                        gain: float | None = None) -> dict:
+    """CTL-ROB-003 on a map: alpha* >= ``min_alpha`` in every cell of ``keys`` at observer ``gain``
+    (1/s; default the controller's flight gain). Returns ``uid``, ``verdict``, ``detail``, ``cells``."""
+    g = _flight_gain() if gain is None else float(gain)
+    every = [c for c in (doc or {}).get("cells", []) if c is not None]
+    cells = [c for c in every if c["key"] in keys and abs(c["observer_gain"] - g) <= 1e-9 * max(1.0, g)]
+    fs = sorted({c["frequency_Hz"] for c in every})
+    shapes = sorted({c["shape"] for c in every})
+    bases = sorted({c["base"] for c in every})
+    have = {(c["key"], c["shape"], c["base"], c["frequency_Hz"]) for c in cells}
+    missing = sum(1 for k in keys for s in shapes for b in bases for f in fs if (k, s, b, f) not in have)
+    judged = []
+    for c in cells:
+        a, exact = _alpha(c)
+        judged.append({"key": c["key"], "shape": c["shape"], "base": c["base"], "frequency_Hz": c["frequency_Hz"],
+                       "alpha": a, "at_top": not exact, "holds": a >= min_alpha})
+    gaps = _coverage_gaps(doc, fs, shapes, bases)
+    if missing:
+        gaps.append(f"{missing} cells of {', '.join(keys)} at observer gain {g:.3g} 1/s missing")
+    bad = [c for c in judged if not c["holds"]]
+    head = f"{len(judged) - len(bad)} of {len(judged)} cells have alpha* >= {min_alpha:g}"
+    if judged:
+        low = min(judged, key=lambda c: c["alpha"])
+        head += (f" (lowest: {low['key']} {'>= ' if low['at_top'] else ''}{low['alpha']:.3g} at "
+                 f"{low['frequency_Hz']:.3g} Hz, {low['shape']}, {low['base']})")
+    if bad:
+        verdict = "FAIL"
+    elif gaps or not judged:
+        verdict, head = "INCONCLUSIVE", head + "; " + "; ".join(gaps or ["no cell"])
+    else:
+        verdict = "PASS"
+    uid = FLIGHT_REQ if (tuple(keys) == FLIGHT_KEYS and min_alpha == FLIGHT_MIN_ALPHA and gain is None) else None
+    return {"uid": uid, "verdict": verdict, "detail": head, "cells": judged}
+
+
+#: check name (requirements.KNOWN_CHECKS) -> the claim it computes
+MAP_CHECKS = {"map-same-eta-margin": map_claim, "map-flight-margin": flight_margin_claim}
+
+
+def check_from_map(name: str, map_dir) -> tuple:
+    """The check ``name`` (:data:`MAP_CHECKS`) on the map in ``map_dir``: (verdict, detail).
+
+    INCONCLUSIVE when there is no map there, or when it was computed on FMU sources other than the
+    current ones (its ``code_hash`` is not :func:`verification.fmu.build.content_hash`); the detail
+    names the map file, its sha256 and when it was generated.
+    """
+    import hashlib
+    from pathlib import Path
+
+    from ..fmu.build import content_hash
+    from .run import load_map
+    path = Path(map_dir) / "map.json" if map_dir is not None else None
+    doc = load_map(map_dir) if map_dir is not None else None
+    if doc is None:
+        where = f"no robustness map at {path}" if path else "no robustness map given"
+        return "INCONCLUSIVE", (f"{where}: run `freeswing compare --map --out DIR` and give `freeswing verify "
+                                f"--map DIR` (default: compare/ beside the report folder)")
+    sha = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+    src = f"map {path} (sha256 {sha}, generated {doc.get('generated_at', '?')})"
+    code = content_hash()
+    if doc.get("code_hash") != code:
+        return "INCONCLUSIVE", (f"{src} was computed on other FMU sources (code hash "
+                                f"{doc.get('code_hash') or 'not recorded'}, now {code}): run the map again")
+    r = MAP_CHECKS[name](doc)
+    return r["verdict"], f"{r['detail']}; {src}"
