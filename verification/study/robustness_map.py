@@ -48,7 +48,10 @@ Output: ``<out>/map.json`` (:data:`MAP_SCHEMA`), one entry per cell in ``cells``
 joint alone equals the torque clip: no law holds beyond it), ``peak_alpha`` and
 ``peak_at_half_alpha_Nm`` (N.m; the run at 0.5 alpha*), ``holds_at_half_alpha``, ``runs`` (every
 bisection run: alpha, holds, stop, t_end_s, peak_abs_torque_Nm), ``simulations``, ``cached``,
-``wall_s``.
+``wall_s`` (this invocation) and ``run_wall_s`` (the wall time its runs took when they were computed,
+cached ones included; the document sums it: the cost of the map from scratch, per worker). The document also records ``code_hash``: the content hash of the FMU sources the runs
+were made with (``freeswing verify`` judges the map's requirements only on a map of the current
+sources).
 """
 
 from __future__ import annotations
@@ -380,6 +383,7 @@ def _cached_run(sc, rule, mode, settings, stats) -> dict:
         stats["computed"] += 1
     else:
         stats["cached"] += 1
+    stats["run_wall_s"] += float(res.get("wall_s", 0.0))
     return res
 
 
@@ -397,7 +401,7 @@ def run_cell(cell: dict, settings: dict) -> dict:
     from ..harness.falsify import ALPHA_MAX, scale_disturbance
     rule = settings["rule"]
     sc1, ref = cell_scenario(cell, rule["duration_s"])
-    stats = {"computed": 0, "cached": 0}
+    stats = {"computed": 0, "cached": 0, "run_wall_s": 0.0}
     t0 = time.perf_counter()
 
     def at(alpha, mode="verdict"):
@@ -416,7 +420,7 @@ def run_cell(cell: dict, settings: dict) -> dict:
             "alpha_bracket": b["alpha_bracket"], "at_top": b["at_top"], "note": b["note"],
             "peak_alpha": half, "peak_at_half_alpha_Nm": pk["peak_abs_torque_Nm"],
             "holds_at_half_alpha": pk["holds"], "runs": runs,
-            "simulations": stats["computed"], "cached": stats["cached"],
+            "simulations": stats["computed"], "cached": stats["cached"], "run_wall_s": stats["run_wall_s"],
             "wall_s": time.perf_counter() - t0}
 
 
@@ -478,16 +482,17 @@ def run_map(out, grid: MapGrid | None = None, *, workers=None, scheduler=None, d
             if progress:
                 progress(_line(res, n, len(cells)))
             if n < len(cells):      # a partial map.json after every cell (complete: false)
-                _write_map(out, _document(grid, rule, [d for d in done if d is not None], t0, ex, False))
+                _write_map(out, _document(grid, rule, [d for d in done if d is not None], t0, ex, False,
+                                          settings["code"]))
     finally:
         if executor is None:
             ex.close()
-    doc = _document(grid, rule, done, t0, ex, True)
+    doc = _document(grid, rule, done, t0, ex, True, settings["code"])
     doc["path"] = _write_map(out, doc)
     return doc
 
 
-def _document(grid, rule, done, t0, ex, complete) -> dict:
+def _document(grid, rule, done, t0, ex, complete, code) -> dict:
     from ..harness.falsify import ALPHA_MAX, ALPHA_RTOL
     wall = time.perf_counter() - t0
     return {"schema": MAP_SCHEMA, "criterion": {k: v for k, v in rule.items() if k != "requirements_dir"},
@@ -498,7 +503,9 @@ def _document(grid, rule, done, t0, ex, complete) -> dict:
            "bases": dict(BASES),
            "grid": dataclasses.asdict(grid), "cells": done,
            "simulations": sum(d["simulations"] for d in done), "cached_runs": sum(d["cached"] for d in done),
+           "run_wall_s": sum(d.get("run_wall_s", 0.0) for d in done),
            "wall_time_s": wall, "workers": getattr(ex, "workers", 1), "complete": bool(complete),
+           "code_hash": code,
            "generated_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
 
 
