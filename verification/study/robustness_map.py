@@ -49,9 +49,9 @@ joint alone equals the torque clip: no law holds beyond it), ``peak_alpha`` and
 ``peak_at_half_alpha_Nm`` (N.m; the run at 0.5 alpha*), ``holds_at_half_alpha``, ``runs`` (every
 bisection run: alpha, holds, stop, t_end_s, peak_abs_torque_Nm), ``simulations``, ``cached``,
 ``wall_s`` (this invocation) and ``run_wall_s`` (the wall time its runs took when they were computed,
-cached ones included; the document sums it: the cost of the map from scratch, per worker). The document also records ``code_hash``: the content hash of the FMU sources the runs
-were made with (``freeswing verify`` judges the map's requirements only on a map of the current
-sources).
+cached ones included; the document sums it: the cost of the map from scratch, in worker seconds).
+The document also records ``code_hash``: the content hash of the FMU sources the runs were made with
+(``freeswing verify`` judges the map's requirements only on a map of the current sources).
 """
 
 from __future__ import annotations
