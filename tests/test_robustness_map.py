@@ -130,7 +130,7 @@ def test_cache_resumes_and_recomputes_a_corrupt_entry(tmp_path, monkeypatch):
     def fake(sc, rule, verdict_stop):
         calls.append(sc.dist_amplitude)
         return {"holds": float(np.max(sc.dist_amplitude)) <= 100.0, "robustness": None, "stop": "fake",
-                "t_end_s": 1.0, "peak_abs_torque_Nm": float(np.max(sc.dist_amplitude)), "wall_s": 0.0}
+                "t_end_s": 1.0, "peak_abs_torque_Nm": float(np.max(sc.dist_amplitude)), "wall_s": 0.5}
     monkeypatch.setattr(M, "_simulate", fake)
     grid = M.MapGrid(controllers=("t1-aftsmc-0.1",), frequencies=(0.2,), shapes=("equal",),
                      bases=("station",))
@@ -142,6 +142,8 @@ def test_cache_resumes_and_recomputes_a_corrupt_entry(tmp_path, monkeypatch):
     assert c["alpha_bracket"][0] <= 100 / 248 < c["alpha_bracket"][1]
     d2 = M.run_map(tmp_path, grid, executor=SerialExecutor())
     assert len(calls) == n and d2["cells"][0]["cached"] == n            # everything from the cache
+    assert d1["run_wall_s"] == d2["run_wall_s"] == 0.5 * n              # the runs' cost survives the cache
+    assert d2["code_hash"] == d1["code_hash"] and len(d1["code_hash"]) >= 16
     files = sorted((tmp_path / "map_cache").glob("*.json"))
     assert len(files) == n
     files[0].write_text("{not json")                                     # corrupt one entry
@@ -154,7 +156,7 @@ def test_cache_resumes_and_recomputes_a_corrupt_entry(tmp_path, monkeypatch):
     doc = json.loads((tmp_path / "map.json").read_text())
     assert doc["schema"] == M.MAP_SCHEMA and doc["complete"]
     for k in ("task", "controller", "eta", "observer_gain", "shape", "base", "frequency_Hz", "alpha_star",
-              "alpha_bracket", "at_top", "peak_at_half_alpha_Nm"):
+              "alpha_bracket", "at_top", "peak_at_half_alpha_Nm", "clip_alpha"):
         assert k in doc["cells"][0]
 
 
