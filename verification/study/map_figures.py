@@ -77,6 +77,11 @@ def plot_alpha_star(cells: list, path, *, top: float) -> Path:
                     elif c["alpha_star"] == 0.0:
                         ax.plot([fi], [ai], "v", ms=8, color=col[key])
             ax.axhline(1.0, color="0.5", lw=0.8, ls=":")
+            clips = [c["clip_alpha"] for c in sel if c.get("clip_alpha")]
+            if clips and min(clips) <= top * 1.5:
+                ax.axhline(min(clips), color="0.3", lw=0.8, ls="-.")
+                ax.text(min(c["frequency_Hz"] for c in sel), min(clips) * 1.04, " the disturbance alone needs the whole "
+                        "torque clip", fontsize=6, color="0.3", va="bottom")
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_ylim(ymin * 0.8, top * 1.5)
@@ -86,7 +91,7 @@ def plot_alpha_star(cells: list, path, *, top: float) -> Path:
             ax.grid(True, which="both", lw=0.3)
             ax.legend(fontsize=5.5, ncol=2, loc="lower left")
     fig.suptitle("α*(f): largest disturbance scale meeting CTL-CONV-001 (▲ holds at the top, "
-                 "▼ no margin; dotted: the study's level)", fontsize=10)
+                 "▼ no margin; dotted: the study's level; dash-dot: the torque clip's scale)", fontsize=10)
     fig.tight_layout()
     return _save(fig, Path(path))
 
