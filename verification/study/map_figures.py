@@ -80,8 +80,8 @@ def plot_alpha_star(cells: list, path, *, top: float) -> Path:
             clips = [c["clip_alpha"] for c in sel if c.get("clip_alpha")]
             if clips and min(clips) <= top * 1.5:
                 ax.axhline(min(clips), color="0.3", lw=0.8, ls="-.")
-                ax.text(min(c["frequency_Hz"] for c in sel), min(clips) * 1.04, " the disturbance alone needs the whole "
-                        "torque clip", fontsize=6, color="0.3", va="bottom")
+                ax.text(min(c["frequency_Hz"] for c in sel), min(clips) * 1.04,
+                        " the disturbance alone needs the whole torque clip", fontsize=6, color="0.3", va="bottom")
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_ylim(ymin * 0.8, top * 1.5)
