@@ -309,6 +309,19 @@ def test_verify_takes_the_map_requirements_verdicts_from_the_map(tmp_path, capsy
     assert len(err) == 1 and "--map" in err[0] and "not a folder" in err[0]
 
 
+def test_verify_binding_the_map_checks_keeps_the_other_checks(tmp_path):
+    """Binding the map's checks to --map must not drop fmu-validate / ssp-second-master: with no
+    override they run their real implementation (INCONCLUSIVE here: no FMUs), never 'no implementation'."""
+    import verify_fakes as F
+    from verification.harness.verify import cli_main as verify_main
+    kw = dict(runner=F.fake_runner, extra_runners={"inprocess": F.fake_runner})
+    assert verify_main(["--out", str(tmp_path / "verify"), "--only", "FMU-CMP-001", "--workers", "1"], **kw) == 0
+    ev = json.loads((tmp_path / "verify" / "evidence" / "FMU-CMP-001.json").read_text())
+    details = {c["name"]: c["detail"] for c in ev["checks"]}
+    assert set(details) == {"fmu-validate", "ssp-second-master"}
+    assert not any("no implementation" in d for d in details.values()), details
+
+
 def test_report_panel_shows_the_map(tmp_path):
     import verify_fakes as F
     from verification.harness.verify import cli_main as verify_main

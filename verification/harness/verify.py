@@ -127,9 +127,9 @@ def run_verify(reqs, out, runner, *, seed=0, quick=False, workers=1, scheduler=N
     -> function(fmu_dir)) overrides any check, these included.
     """
     from .campaign import plan_campaign
-    from .runners import map_checks
+    from .runners import CHECKS, map_checks
     map_dir = Path(out).parent / "compare" if map_dir is None else Path(map_dir)
-    checks = {**map_checks(map_dir), **(checks or {})}
+    checks = {**CHECKS, **map_checks(map_dir), **(checks or {})}
     t0 = time.perf_counter()
     n_units = len(plan_campaign(reqs, seed=seed, quick=quick, only=only))
     bar = _Bar(n_units, enabled=progress)
