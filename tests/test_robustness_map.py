@@ -297,6 +297,9 @@ def test_verify_takes_the_map_requirements_verdicts_from_the_map(tmp_path, capsy
     assert str(m / "map.json") in v["CTL-ROB-002"][1]
     assert v["CTL-ROB-003"][0] == FAIL and "1.5 at 2 Hz" in v["CTL-ROB-003"][1]
     assert 'name="CTL-ROB-003' in junit and "<failure" in junit
+    html = (tmp_path / "verify" / "index.html").read_text()
+    sec = html.split('id="CTL-ROB-003"')[1].split("</section>")[0]
+    assert "judged by its checks" in sec and "verified through its children" not in sec
     # a map of other sources is not evidence for these
     (m / "map.json").write_text(json.dumps(dict(doc, code_hash="0" * 16)))
     assert verify_main(["--out", str(tmp_path / "verify"), "--map", str(m)] + args, **kw) == 0
