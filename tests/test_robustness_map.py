@@ -300,6 +300,7 @@ def test_verify_takes_the_map_requirements_verdicts_from_the_map(tmp_path, capsy
     html = (tmp_path / "verify" / "index.html").read_text()
     sec = html.split('id="CTL-ROB-003"')[1].split("</section>")[0]
     assert "judged by its checks" in sec and "verified through its children" not in sec
+    assert "<b>stale</b>" not in sec              # the map of the current sources
     # a map of other sources is not evidence for these
     (m / "map.json").write_text(json.dumps(dict(doc, code_hash="0" * 16)))
     assert verify_main(["--out", str(tmp_path / "verify"), "--map", str(m)] + args, **kw) == 0
@@ -337,6 +338,7 @@ def test_report_panel_shows_the_map(tmp_path):
     html = (tmp_path / "verify" / "index.html").read_text()
     sec = html.split('id="MIS-003"')[1].split("</section>")[0]
     assert "Robustness map" in sec and "CTL-ROB-002 computed from it" in sec and "PASS" in sec
+    assert "<b>stale</b>" in sec                  # the synthetic map records no code hash
     assert 'src="map/map_alpha_star.png"' in sec
     assert (tmp_path / "verify" / "map" / "map_alpha_star.png").is_file()
     other = html.split('id="CTL-CONV-001"')[1].split("</section>")[0]

@@ -397,8 +397,10 @@ def _map_panel(map_dir, tmp: Path) -> dict | None:
             (tmp / "map").mkdir(exist_ok=True)
             shutil.copyfile(src, tmp / "map" / name)
             figs.append(f"map/{name}")
+    from ..fmu.build import content_hash
     cells = [c for c in doc.get("cells", []) if c is not None]
     return {"path": str(Path(map_dir) / "map.json"), "complete": bool(doc.get("complete")), "n_cells": len(cells),
+            "stale": doc.get("code_hash") != content_hash(),
             "simulations": doc.get("simulations"), "generated_at": doc.get("generated_at"),
             "claims": [map_claim(doc), flight_margin_claim(doc)], "ordering": map_claim(doc, ORDERING_PAIRS),
             "figures": figs}
