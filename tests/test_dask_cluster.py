@@ -235,3 +235,27 @@ def test_make_executor_dask_branch(cluster):
         assert sorted(i for i, _ in ex.map_unordered(pow, [2, 3, 4], 2)) == [0, 1, 2]
         assert dict(ex.map_unordered(pow, [2, 3, 4], 2)) == {0: 4, 1: 9, 2: 16}
     assert ex.client is None        # its own client is closed; the cluster lives on
+
+
+# ----------------------------------------------------------------------------- the robustness map
+def _map_cells(doc):
+    skip = {"wall_s", "run_wall_s", "cached", "simulations"}
+    return sorted(({k: v for k, v in c.items() if k not in skip} for c in doc["cells"]),
+                  key=lambda c: (c["key"], c["shape"]))
+
+
+def test_map_on_the_cluster_is_the_serial_map(cluster, tmp_path):
+    """Two real cells (task 2, TSMC eta = 1, 2 Hz, both shapes: alpha* 9.01 and 15.9 on the full map)
+    bisected on the Dask workers give the serial bisection's cells, runs and brackets exactly; the
+    workers write the shared cache, and a second run on the cluster takes everything from it."""
+    from verification.study import robustness_map as M
+    cl, _ = cluster
+    grid = M.MapGrid(controllers=("t2-tsmc-1.0",), observer_gains=(0.0,), frequencies=(2.0,),
+                     shapes=("equal", "shoulder"), bases=("free-flyer",))
+    serial = M.run_map(tmp_path / "serial", grid, executor=SerialExecutor())
+    dask = M.run_map(tmp_path / "dask", grid, scheduler=cl.scheduler_address)
+    assert dask["complete"] and dask["workers"] == 2
+    assert _map_cells(dask) == _map_cells(serial)
+    assert all(c["alpha_star"] is not None and c["alpha_star"] > 1.0 for c in dask["cells"])
+    again = M.run_map(tmp_path / "dask", grid, scheduler=cl.scheduler_address)
+    assert again["simulations"] == 0 and again["cached_runs"] == dask["simulations"] + dask["cached_runs"]
