@@ -663,12 +663,7 @@ class SwingFailureController:
         sizes += [("saturated", 1), ("sigma_min", 1), ("damping", 1)]
         if observer:
             sizes += [("tau_dist_hat", self.n), ("base_wrench_hat", 6)]
-        out, o = {}, 0
-        for name, k in sizes:
-            out[name] = slice(o, o + k)
-            o += k
-        out["size"] = o
-        return out
+        return K.slices(sizes)
 
     def outputs_into(self, dst, slots=None, observer=False) -> None:
         """Write the values of :meth:`outputs_list` into ``dst`` (float64 array of length
@@ -757,6 +752,12 @@ class SwingFailureController:
     def active_acceleration(self) -> np.ndarray:
         """``theta_dd_A`` (n_a,) chosen at the last step, rad/s^2, a copy."""
         return self._o("thdd").copy()
+
+    @property
+    def compiled(self) -> bool:
+        """True when the control step calls MuJoCo through its C functions (then, after the first
+        step, :meth:`compiled_pack` hands its arrays to a compiled loop); False through the bindings."""
+        return self._cfns is not None
 
     @property
     def started(self) -> bool:

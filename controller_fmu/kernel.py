@@ -49,7 +49,7 @@ from ._vendor.mjcapi import (I_COMPOS, I_COMVEL, I_CRB, I_FULLM, I_KINEMATICS, I
                      call_rne)
 
 __all__ = ["control_law", "full_step", "full_step_into", "latch", "coupling_solve", "warm_up",
-           "damped_pinv_step", "prepare", "chol_solve", "lu_solve", "sym_eig", "out_layout",
+           "damped_pinv_step", "prepare", "chol_solve", "lu_solve", "sym_eig", "out_layout", "slices",
            "obs_offset", "state_size",
            "I_N", "I_NV", "I_NU", "I_NA", "I_NP", "I_M", "I_TASK", "I_MODE", "I_HDR",
            "F_R", "F_EMIN", "F_SDA", "F_INVDT", "F_KN", "F_KNP", "F_SIG0",
@@ -75,17 +75,21 @@ _SIGMA = 1.0 / 6.0
 _NEG_INV2S2 = -1.0 / (2.0 * _SIGMA * _SIGMA)
 
 
-def out_layout(n: int, m: int, n_a: int) -> dict:
-    """Slices of the ``out`` array by name (and its length under ``"size"``)."""
-    names = (("tau", n), ("s", m), ("sd", m), ("d_hat", m), ("e", m), ("e_dot", m),
-             ("saturated", 1), ("sigma_min", 1), ("damping", 1), ("ydd_cmd", m), ("thdd", n_a),
-             ("tau_dist_hat", n), ("base_wrench_hat", 6))
+def slices(sizes) -> dict:
+    """``(name, length)`` pairs laid end to end: name -> slice, and the total length under ``"size"``."""
     lay, o = {}, 0
-    for name, k in names:
+    for name, k in sizes:
         lay[name] = slice(o, o + k)
         o += k
     lay["size"] = o
     return lay
+
+
+def out_layout(n: int, m: int, n_a: int) -> dict:
+    """Slices of the ``out`` array by name (and its length under ``"size"``)."""
+    return slices((("tau", n), ("s", m), ("sd", m), ("d_hat", m), ("e", m), ("e_dot", m),
+                   ("saturated", 1), ("sigma_min", 1), ("damping", 1), ("ydd_cmd", m), ("thdd", n_a),
+                   ("tau_dist_hat", n), ("base_wrench_hat", 6)))
 
 
 def obs_offset(m: int, n_a: int) -> int:

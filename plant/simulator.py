@@ -50,6 +50,16 @@ _STEP_TOL = 1e-9
 _NEVER = 1 << 62
 
 
+def _torque_not_finite() -> PlantError:
+    """The error of a step asked to hold a non-finite torque (nothing was stepped)."""
+    return PlantError("tau_cmd: must contain finite torques (tau_ext too)")
+
+
+def _diverged(t: float) -> PlantError:
+    """The error of a step after which the state is not finite (``t``: the time reached, s)."""
+    return PlantError(f"state: simulation diverged (non-finite state) before t = {t} s")
+
+
 def _first_step_at(t_fail, h):
     """Smallest integer k >= 0 with k * h >= t_fail (the float comparison used for t = k h)."""
     k = max(0, int(math.floor(t_fail / h)) - 2)
@@ -455,7 +465,7 @@ class FreeFloatingPlant:
         # (on a non-finite torque base_cmd / dist_base are partly written: harmless, the next step
         # rewrites them; dist_sum, the last step's, is untouched)
         if not _K.command(self._torque_arg("tau_cmd", tau_cmd), ext, self._bias, self._work):
-            raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
+            raise _torque_not_finite()
         self._dist_steps = N
         d, hs = self.data, self._h
         work, jp, qd, qfrc = self._work, self._jp, self._qvel_arm, self._qfrc_arm
@@ -487,7 +497,7 @@ class FreeFloatingPlant:
         self._k = k
         if not ok:
             self._outputs_valid = False
-            raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * hs} s")
+            raise _diverged(k * hs)
 
     # ------------------------------------------------------------------ compiled loop
     def compiled_pack(self, h):
@@ -536,9 +546,9 @@ class FreeFloatingPlant:
             self._outputs_valid = code != 2
             self.outputs_finite = bool(finite)
         if code == 1:
-            raise PlantError("tau_cmd: must contain finite torques (tau_ext too)")
+            raise _torque_not_finite()
         if code == 2:
-            raise PlantError(f"state: simulation diverged (non-finite state) before t = {k * self._h} s")
+            raise _diverged(k * self._h)
 
     # ------------------------------------------------------------------ outputs
     def _init_output_layout(self):

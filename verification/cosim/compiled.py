@@ -245,7 +245,7 @@ def run_compiled(plant, ctrl, scenario, rows, crow, gather, omap, watch: Watch |
         As the Python loop does, on a measurement the controller refuses.
     """
     from plant import PlantError
-    if plant.compiled_pack(scenario.comm_step) is None or getattr(ctrl, "_cfns", None) is None:
+    if plant.compiled_pack(scenario.comm_step) is None or not ctrl.compiled:
         return None
     h = scenario.comm_step
     n_steps = scenario.n_steps
