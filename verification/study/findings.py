@@ -16,6 +16,8 @@ The thresholds that pick a wording are module constants (stated again in compare
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 __all__ = [
@@ -356,19 +358,16 @@ def map_findings(doc: dict) -> list:
     if len(gains) > 1 and gains[0] == 0.0:
         for g in gains[1:]:
             up = same = 0
-            down = []
+            down, ratios = [], []
             for c, o in _observer_pairs(cells, idx, g):
-                cmp_ = _compare(*_alpha(o), *_alpha(c))
-                back = _compare(*_alpha(c), *_alpha(o))
+                (o_a, o_e), (c_a, c_e) = _alpha(o), _alpha(c)
+                cmp_, back = _compare(o_a, o_e, c_a, c_e), _compare(c_a, c_e, o_a, o_e)
                 if cmp_ and back:
                     same += 1
                 elif cmp_:
                     up += 1
                 elif cmp_ is False:
                     down.append((c, o))
-            ratios = []
-            for c, o in _observer_pairs(cells, idx, g):
-                (o_a, o_e), (c_a, c_e) = _alpha(o), _alpha(c)
                 if o_e and c_e and o_a is not None and c_a:     # both numbers, the reference > 0
                     ratios.append(o_a / c_a)
             spread = (f" (where both α* are numbers, by {min(ratios):.3g}–{max(ratios):.3g}×, median "
@@ -407,13 +406,10 @@ def _clip_findings(cells) -> list:
         return []
     parts = []
     for g in sorted({c["observer_gain"] for c in at}):
-        sel = [c for c in at if c["observer_gain"] == g]
-        per_f = {}
-        for c in sel:
-            per_f.setdefault(c["frequency_Hz"], []).append(c)
+        per_f = Counter(c["frequency_Hz"] for c in at if c["observer_gain"] == g)
         of = sum(1 for c in cells if c["observer_gain"] == g)
-        parts.append(f"{_count(len(sel), of, 'cells')} with the observer gain {g:.3g} 1/s ("
-                     + ", ".join(f"{len(v)} at {f:.3g} Hz" for f, v in sorted(per_f.items())) + ")")
+        parts.append(f"{_count(sum(per_f.values()), of, 'cells')} with the observer gain {g:.3g} 1/s ("
+                     + ", ".join(f"{k} at {f:.3g} Hz" for f, k in sorted(per_f.items())) + ")")
     clips = sorted({round(c["clip_alpha"], 3) for c in at})
     return [f"The torque clip, not the control law, bounds α* where it reaches the scale τ_max / max|A_i| at which "
             f"the disturbance on its largest active joint alone needs the whole clip (α = "
