@@ -7,9 +7,17 @@ exchange).
 
 import math
 
-__all__ = ["DEFAULT_Q0_DEG", "DEFAULT_Q0"]
+__all__ = ["DEFAULT_Q0_DEG", "DEFAULT_Q0", "FLIGHT_GEAR_RATIO", "FLIGHT_ROTOR_INERTIA_KGM2", "FLIGHT_ARMATURE_KGM2"]
 
 #: home joint angles of the 7-joint arm, deg (shoulder roll, yaw, pitch, elbow, wrist pitch, yaw, roll)
 DEFAULT_Q0_DEG = (0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0)
 #: the same, rad
 DEFAULT_Q0 = tuple(math.radians(a) for a in DEFAULT_Q0_DEG)
+
+#: The flight arm's drives (docs/design.md §13.2, assumed values: no public SSRMS figure was found):
+#: gear ratio N of every joint (motor turns per joint turn)
+FLIGHT_GEAR_RATIO = 1000.0
+#: rotor inertia J_m of every joint's motor (rotor, resolver rotor and first gear stage), kg.m^2
+FLIGHT_ROTOR_INERTIA_KGM2 = 1.0e-4
+#: the reflected rotor inertia J_m N^2 of every joint, kg.m^2 (MuJoCo's ``armature``)
+FLIGHT_ARMATURE_KGM2 = FLIGHT_ROTOR_INERTIA_KGM2 * FLIGHT_GEAR_RATIO**2

@@ -134,7 +134,7 @@ def test_every_controller_config_field_is_a_params_key_at_its_default():
     """The allowed [params] keys come from ControllerConfig itself (no hand-kept list)."""
     from controller_fmu import ControllerConfig
 
-    owned = {"mode", "task", "model_file", "free_swinging", "target", "control_step"}
+    owned = {"mode", "task", "model_file", "free_swinging", "target", "control_step", "armature"}
     fields = [f for f in dataclasses.fields(ControllerConfig) if f.name not in owned]
     assert len(fields) >= 20
     for f in fields:
@@ -205,11 +205,14 @@ def test_hardware_table_maps_to_the_plant_with_explicit_values_over_the_profile(
         {
             "task": 1,
             "controller": "AFTSMC",
-            "hardware": {"hardware_profile": "nominal", "gear_ratio": 1000, "resolver_bits": 16},
+            "hardware": {"hardware_profile": "nominal", "resolver_bits": 16, "friction_coulomb": 50.0},
+            "arm": {"gear_ratio": 1000},
         }
     )
     cfg = PlantConfig(**sc.plant_kwargs(8)).resolved(7, 8)
     assert cfg.resolver_bits == 16 and cfg.latency_steps == 2 and cfg.gear_ratio == (1000.0,) * 7
+    # explicit friction wins over the profile's 5 % of 2332 N.m; the profile's torque loop stays
+    assert cfg.friction_coulomb == (50.0,) * 7 and cfg.torque_bandwidth_hz == 100.0
     assert sc.to_dict()["hardware"]["hardware_profile"] == "nominal"
     assert "hardware" not in scenario_from_dict({"task": 1, "controller": "AFTSMC"}).to_dict()
 
@@ -221,7 +224,8 @@ def test_hardware_table_maps_to_the_plant_with_explicit_values_over_the_profile(
         ({"hardware_profile": "flight"}, "field 'hardware.hardware_profile': must be one of ideal, optimistic"),
         ({"rate_filter_hz": -1.0}, "field 'hardware.rate_filter_hz': must be a number > 0 Hz"),
         ({"latency_steps": 1.5}, "field 'hardware.latency_steps': must be a whole number of plant steps"),
-        ({"gear_ratio": 0.0}, "field 'hardware.gear_ratio': must contain finite numbers > 0"),
+        ({"torque_bandwidth_hz": -5.0}, "field 'hardware.torque_bandwidth_hz'"),
+        ({"friction_coulomb": [1.0, 2.0]}, "field 'hardware.friction_coulomb' has 2 values; allowed: one value or 7"),
         ({"dropout_channel": "qd[9]"}, "field 'hardware.dropout_channel': index of qd must be in 1..7"),
         ({"bits": 3}, "unknown field 'hardware.bits'"),
     ],
@@ -233,3 +237,43 @@ def test_bad_hardware_values_are_one_line_input_errors(table, msg):
     with pytest.raises(FreeswingInputError) as e:
         scenario_from_dict({"task": 1, "controller": "AFTSMC", "hardware": table})
     assert msg in str(e.value) and "\n" not in str(e.value)
+
+
+def test_arm_table_sets_truth_and_nominal_armature_with_its_own_uncertainty():
+    from controller_fmu import ControllerConfig
+    from plant import PlantConfig
+    from verification.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(
+        {"task": 1, "controller": "AFTSMC", "arm": {"preset": "flight"}, "uncertainty": {"armature_pct": -20.0}}
+    )
+    cfg = PlantConfig(**sc.plant_kwargs(8)).resolved(7, 8)
+    assert cfg.armature == pytest.approx((80.0,) * 7, abs=1e-12) and cfg.gear_ratio == (1000.0,) * 7
+    ctrl = ControllerConfig(**sc.controller_kwargs())
+    assert ctrl.armature == (100.0,) * 7  # the nominal model: the arm's value, without the truth's error
+    back = scenario_from_dict(sc.to_dict())
+    assert back.armature == sc.armature and back.armature_pct == -20.0 and back.gear_ratio == sc.gear_ratio
+    # explicit fields win over the preset; the paper's arm adds nothing to the dict
+    sc2 = scenario_from_dict({"task": 1, "arm": {"preset": "flight", "armature_kgm2": [1.0] * 7}})
+    assert sc2.armature == (1.0,) * 7 and sc2.gear_ratio == 1000.0
+    assert "arm" not in scenario_from_dict({"task": 1}).to_dict()
+
+
+@pytest.mark.parametrize(
+    "arm, msg",
+    [
+        ({"preset": "ssrms"}, "field 'arm.preset' is 'ssrms'; allowed: paper, flight"),
+        ({"gear_ratio": 0.0}, "field 'arm.gear_ratio' is 0.0; allowed: > 0"),
+        ({"armature_kgm2": -1.0}, "field 'arm.armature_kgm2' is -1.0; allowed: >= 0 kg.m^2"),
+        ({"armature_kgm2": [1.0, 2.0]}, "field 'arm.armature_kgm2' has 2 values; allowed: one value or 7"),
+        ({"rotor": 1.0}, "unknown field 'arm.rotor'"),
+    ],
+)
+def test_bad_arm_values_are_one_line_input_errors(arm, msg):
+    from verification.errors import FreeswingInputError
+    from verification.scenario import scenario_from_dict
+
+    with pytest.raises(FreeswingInputError) as ei:
+        sc = scenario_from_dict({"task": 1, "arm": arm}, where="a.toml")
+        sc.plant_kwargs(8, where="a.toml")
+    assert msg in str(ei.value) and "\n" not in str(ei.value)

@@ -32,12 +32,21 @@ TOML layout (every table and field optional except ``task`` and ``controller``):
     phase_rad    = 0.0
     bias_Nm      = 0.0
 
-    [hardware]                           # plant sensing (plant.PlantConfig's fields, SI units)
+    armature_pct     = 0.0               # truth armature = the arm's x (1 + pct/100)
+
+    [arm]                                # the arm's drives (truth and the controller's nominal model)
+    preset        = "flight"             # "paper" (no drive inertia, N = 1) | "flight" (docs/design.md §13.2)
+    armature_kgm2 = 100.0                # reflected rotor inertia J_m N^2, one or n values; wins over the preset
+    gear_ratio    = 1000.0               # motor turns per joint turn, one or n values
+
+    [hardware]                           # plant sensing and drive (plant.PlantConfig's fields, SI units)
     hardware_profile = "nominal"         # "ideal" | "optimistic" | "nominal" | "pessimistic"
     resolver_bits    = 14                # an explicit value wins over the profile
-    # also: gear_ratio (one or n), rate_filter_hz, encoder_resolution, encoder_noise,
-    # rate_resolution, rate_noise, base_att_noise, gyro_noise, gyro_bias (3), latency_steps,
-    # dropout_channel ("qd[3]"), dropout_start, dropout_end, detection_latency, noise_seed
+    # also: rate_filter_hz, encoder_resolution, encoder_noise, rate_resolution, rate_noise,
+    # base_att_noise, gyro_noise, gyro_bias (3), latency_steps, dropout_channel ("qd[3]"),
+    # dropout_start, dropout_end, detection_latency, noise_seed; the drive: torque_bandwidth_hz,
+    # friction_coulomb, friction_static, friction_viscous (one or n), ripple_fraction,
+    # ripple_periods_per_rev
 
     [params]                             # controller parameters, passed to ControllerConfig
     eta = 1.5
@@ -55,6 +64,8 @@ from typing import Any
 
 import numpy as np
 
+from plant._vendor.arm import FLIGHT_ARMATURE_KGM2, FLIGHT_GEAR_RATIO
+
 from .errors import FreeswingInputError
 from .scenario_check import MAX_TRACE_BYTES, check_scenario
 
@@ -67,6 +78,7 @@ __all__ = [
     "bundled_scenario",
     "BUNDLED_SCENARIO_DIR",
     "CONTROLLERS",
+    "ARM_PRESETS",
     "TASK_NAMES",
 ]
 
@@ -97,14 +109,18 @@ _TOP_FIELDS = {
     "disturbance",
     "params",
     "hardware",
+    "arm",
     "description",
 }
-_UNC_FIELDS = {"link_mass_pct", "link_inertia_pct"}
+_UNC_FIELDS = {"link_mass_pct", "link_inertia_pct", "armature_pct"}
+#: the [arm] table's keys
+_ARM_FIELDS = {"preset", "armature_kgm2", "gear_ratio"}
+#: arm preset -> (armature kg.m^2, gear ratio) of every joint: the paper's arm has no drive inertia
+ARM_PRESETS = {"paper": (0.0, 1.0), "flight": (FLIGHT_ARMATURE_KGM2, FLIGHT_GEAR_RATIO)}
 _DIST_FIELDS = {"amplitude_Nm", "frequency_Hz", "phase_rad", "bias_Nm"}
 #: the [hardware] table's keys: plant.PlantConfig's sensing fields of the same names
 _HW_FIELDS = {
     "hardware_profile",
-    "gear_ratio",
     "resolver_bits",
     "rate_filter_hz",
     "encoder_resolution",
@@ -120,7 +136,15 @@ _HW_FIELDS = {
     "dropout_end",
     "detection_latency",
     "noise_seed",
+    "torque_bandwidth_hz",
+    "friction_coulomb",
+    "friction_static",
+    "friction_viscous",
+    "ripple_fraction",
+    "ripple_periods_per_rev",
 }
+#: [hardware] keys that take one value or one per joint
+_HW_PER_JOINT = ("friction_coulomb", "friction_static", "friction_viscous")
 
 
 @dataclass(frozen=True)
@@ -146,8 +170,15 @@ class Scenario:
     params : tuple of (str, value)
         Controller parameters (sorted items; see ``controller_fmu.ControllerConfig``).
     hardware : tuple of (str, value)
-        Plant sensing fields (sorted items of the ``[hardware]`` table; ``plant.PlantConfig``'s
-        fields of the same names, SI units); empty = the ideal plant.
+        Plant sensing and drive fields (sorted items of the ``[hardware]`` table;
+        ``plant.PlantConfig``'s fields of the same names, SI units); empty = the ideal plant.
+    armature : float or tuple of float
+        The arm's reflected rotor inertia per joint, kg·m² (``[arm]``): the controller's nominal
+        model carries it, the truth carries it scaled by ``1 + armature_pct/100``.
+    gear_ratio : float or tuple of float
+        Motor turns per joint turn (``[arm]``), > 0.
+    armature_pct : float
+        Truth-model armature error, percent.
     """
 
     task: int = 1
@@ -172,6 +203,9 @@ class Scenario:
     dist_bias: Any = 0.0
     params: tuple = field(default_factory=tuple)
     hardware: tuple = field(default_factory=tuple)
+    armature: Any = 0.0
+    gear_ratio: Any = 1.0
+    armature_pct: float = 0.0
 
     # ------------------------------------------------------------------ derived
     @property
@@ -235,7 +269,16 @@ class Scenario:
         }
         if self.hardware:
             d["hardware"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.hardware}
+        if self.armature_pct:
+            d["uncertainty"]["armature_pct"] = self.armature_pct
+        if not self.is_paper_arm:
+            d["arm"] = {"armature_kgm2": _plain(self.armature), "gear_ratio": _plain(self.gear_ratio)}
         return d
+
+    @property
+    def is_paper_arm(self) -> bool:
+        """True if the arm has no drive inertia and unit gear ratios (the paper's arm)."""
+        return bool(np.all(np.asarray(self.armature) == 0.0) and np.all(np.asarray(self.gear_ratio) == 1.0))
 
     # ------------------------------------------------------------ config maps
     def _per_joint(self, value, what: str, where: str | None = None) -> tuple:
@@ -299,14 +342,27 @@ class Scenario:
             q0=tuple(self.q0),
             qd0=tuple(self.qd0),
             step_size=self.plant_step,
+            **self._arm_kwargs(w),
             **self._hardware_kwargs(w),
+        )
+
+    def _arm_kwargs(self, where: str) -> dict:
+        """``plant.PlantConfig`` keywords of the arm's drives (none for the paper's arm: its defaults)."""
+        if self.is_paper_arm and not self.armature_pct:
+            return {}
+        scale = 1.0 + self.armature_pct / 100.0
+        arm = self._per_joint(self.armature, "arm.armature_kgm2", where)
+        return dict(
+            armature=tuple(a * scale for a in arm),
+            gear_ratio=self._per_joint(self.gear_ratio, "arm.gear_ratio", where),
         )
 
     def _hardware_kwargs(self, where: str) -> dict:
         """``plant.PlantConfig`` keywords of the ``[hardware]`` table (``gear_ratio``: one or n values)."""
         kw = {k: (tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in self.hardware}
-        if "gear_ratio" in kw:
-            kw["gear_ratio"] = self._per_joint(kw["gear_ratio"], "hardware.gear_ratio", where)
+        for k in _HW_PER_JOINT:
+            if k in kw:
+                kw[k] = self._per_joint(kw[k], f"hardware.{k}", where)
         return kw
 
     def controller_kwargs(self) -> dict:
@@ -318,6 +374,7 @@ class Scenario:
             free_swinging=self.free_swinging(),
             target=self.target_vector(),
             control_step=self.comm_step,
+            armature=self._per_joint(self.armature, "arm.armature_kgm2"),
         )
         kw.update(self.param_dict())
         return kw
@@ -356,6 +413,21 @@ def _num(d: dict, key: str, where: str, default, *, positive=False, allow_list=F
     return float(v)
 
 
+def _arm_fields(arm: dict, where: str) -> tuple:
+    """(armature, gear_ratio) of the ``[arm]`` table: the preset's values, explicit fields winning."""
+    preset = arm.get("preset", "paper")
+    if preset not in ARM_PRESETS:
+        raise FreeswingInputError(f"{where}: field 'arm.preset' is {preset!r}; allowed: {', '.join(ARM_PRESETS)}")
+    armature, gear_ratio = ARM_PRESETS[preset]
+    armature = _num(arm, "armature_kgm2", where, armature, allow_list=True)
+    gear_ratio = _num(arm, "gear_ratio", where, gear_ratio, allow_list=True)
+    if np.any(np.asarray(armature) < 0):
+        raise FreeswingInputError(f"{where}: field 'arm.armature_kgm2' is {armature}; allowed: >= 0 kg.m^2")
+    if np.any(np.asarray(gear_ratio) <= 0):
+        raise FreeswingInputError(f"{where}: field 'arm.gear_ratio' is {gear_ratio}; allowed: > 0")
+    return armature, gear_ratio
+
+
 def scenario_from_dict(d: dict, where: str = "scenario") -> Scenario:
     """Build and validate a scenario from a TOML-style dict (degrees at this edge).
 
@@ -374,7 +446,12 @@ def scenario_from_dict(d: dict, where: str = "scenario") -> Scenario:
     unknown = sorted(set(d) - _TOP_FIELDS)
     if unknown:
         raise FreeswingInputError(f"{where}: unknown field {unknown[0]!r}; allowed: {', '.join(sorted(_TOP_FIELDS))}")
-    for sub, allowed in (("uncertainty", _UNC_FIELDS), ("disturbance", _DIST_FIELDS), ("hardware", _HW_FIELDS)):
+    for sub, allowed in (
+        ("uncertainty", _UNC_FIELDS),
+        ("disturbance", _DIST_FIELDS),
+        ("hardware", _HW_FIELDS),
+        ("arm", _ARM_FIELDS),
+    ):
         if sub in d:
             if not isinstance(d[sub], dict):
                 raise FreeswingInputError(f"{where}: field {sub!r} must be a table")
@@ -455,6 +532,13 @@ def scenario_from_dict(d: dict, where: str = "scenario") -> Scenario:
                 f"{where}: field 'uncertainty.{key}' is {v}; allowed: > -100 (a positive mass/inertia)"
             )
 
+    armature, gear_ratio = _arm_fields(d.get("arm", {}), f"{where}: [arm]")
+    armature_pct = _num(unc, "armature_pct", f"{where}: [uncertainty]", 0.0)
+    if armature_pct <= -100.0:
+        raise FreeswingInputError(
+            f"{where}: field 'uncertainty.armature_pct' is {armature_pct}; allowed: > -100 (a non-negative armature)"
+        )
+
     sc = Scenario(
         task=task,
         controller=controller,
@@ -478,6 +562,9 @@ def scenario_from_dict(d: dict, where: str = "scenario") -> Scenario:
         dist_bias=_num(dist, "bias_Nm", f"{where}: [disturbance]", 0.0, allow_list=True),
         params=_freeze_params(d.get("params", {})),
         hardware=_freeze_params(d.get("hardware", {})),
+        armature=armature,
+        gear_ratio=gear_ratio,
+        armature_pct=armature_pct,
     )
     ratio = sc.comm_step / sc.plant_step
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:

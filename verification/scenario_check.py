@@ -44,6 +44,7 @@ _CONTROLLER_SOURCE = {
     "free_swinging": "failed_joints",
     "target": "target_deg",
     "control_step": "comm_step_s",
+    "armature": "arm.armature_kgm2",
 }
 #: PlantConfig fields -> the scenario field they come from (named in messages)
 _PLANT_SOURCE = {
@@ -63,7 +64,6 @@ _PLANT_SOURCE = {
         k: f"hardware.{k}"
         for k in (
             "hardware_profile",
-            "gear_ratio",
             "resolver_bits",
             "rate_filter_hz",
             "encoder_resolution",
@@ -79,8 +79,16 @@ _PLANT_SOURCE = {
             "dropout_end",
             "detection_latency",
             "noise_seed",
+            "torque_bandwidth_hz",
+            "friction_coulomb",
+            "friction_static",
+            "friction_viscous",
+            "ripple_fraction",
+            "ripple_periods_per_rev",
         )
     },
+    "armature": "arm.armature_kgm2",
+    "gear_ratio": "arm.gear_ratio",
     "step_size": "plant_step_s",
 }
 _LEAD = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(:?\s+|:$)")
