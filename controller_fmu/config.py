@@ -16,7 +16,7 @@ import numpy as np
 from .errors import ControllerError
 from .observer import FLIGHT_GAIN, check_gain
 
-__all__ = ["ControllerConfig", "MODES", "TASKS", "REFERENCE_PROFILES", "RATE_ESTIMATES"]
+__all__ = ["ControllerConfig", "MODES", "TASKS", "REFERENCE_PROFILES", "RATE_ESTIMATES", "ANGLE_ESTIMATES"]
 
 #: mode names; FMU integer codes are the positions (0 TSMC, 1 AFTSMC, 2 baseline)
 MODES = ("TSMC", "AFTSMC", "baseline")
@@ -25,6 +25,7 @@ TASKS = (1, 2)
 REFERENCE_PROFILES = ("step", "rate-limited")
 #: joint-rate estimates of the law and the observer; kernel codes are the positions (``fp[F_RATE]``)
 RATE_ESTIMATES = ("measured", "filtered")
+ANGLE_ESTIMATES = ("measured", "fused")
 _PER_CHANNEL_POSITIVE = ("alpha", "k", "eta", "b", "gamma", "s_range", "sd_range", "d_range")
 
 
@@ -152,6 +153,13 @@ class ControllerConfig:
         at 50 Hz and 1 ms). The base rates stay measured.
     rate_filter_hz : float
         Corner of the rate estimate's filter, Hz (finite, > 0), default 50.
+    angle_estimate : {"measured", "fused"}
+        The joint angles the law and the observer use: "measured" (default) or the measured
+        angles fused with the integrated rates at corner ``angle_filter_hz`` (the steady-state
+        Kalman filter of :func:`controller_fmu.estimate.fusion_corner_rule`): an output-side
+        sensor's quantum then stays out of the error, the sliding variables and M(q).
+    angle_filter_hz : float
+        Corner of the angle fusion, Hz (finite, > 0), default 0.5.
     armature : float or sequence (n)
         Reflected rotor inertia ``J_m N^2`` of each joint's drive in the nominal model, kg.m^2
         (>= 0; MuJoCo's ``dof_armature`` of the arm joints), default 0 (the paper's arm). A
@@ -159,11 +167,12 @@ class ControllerConfig:
         while it is passive (from the step its failure is reported on).
     reference_profile : {"step", "rate-limited"}
         Task 1's reference. "step" (default): the constant target from the first step (the
-        paper's task 1). "rate-limited": a trapezoidal path from the latched passive angles to
+        paper's task 1). "rate-limited": a rate-limited path (cycloidal acceleration phases) from the latched passive angles to
         the targets whose cruise keeps the law's own allocation within ``rate_margin`` of
         ``joint_rate_limit`` at the latched pose (:mod:`controller_fmu.kernel`: ``v_P = rate_margin
         joint_rate_limit / rho``, ``rho = ||A^+ d||_inf / ||d||_inf``); needs ``joint_rate_limit >
-        0``; task 1 only (task 2 tracks its quintic).
+        0``. Task 2 keeps its quintic over ``move_time`` under either value (a smooth
+        reference already; the joint-rate limit still applies).
     joint_rate_limit : float
         Rate limit of every active joint, rad/s (>= 0; 0 = off, default). 0.0698 rad/s (4 deg/s)
         is the SSRMS class. On: the active accelerations are bounded so that every active joint's
@@ -214,6 +223,8 @@ class ControllerConfig:
     observer_filter_hz: float = math.inf
     rate_estimate: str = "measured"
     rate_filter_hz: float = 50.0
+    angle_estimate: str = "measured"
+    angle_filter_hz: float = 0.5
     armature: object = 0.0
     reference_profile: str = "step"
     joint_rate_limit: float = 0.0
@@ -314,7 +325,7 @@ class ControllerConfig:
         if not _is_num(v) or not math.isfinite(v) or v < 0:
             raise ControllerError(f"observer_rate_limit must be a finite number >= 0 N.m/s (0 = off; got {v!r})")
         put("observer_rate_limit", float(v))
-        for name in ("observer_filter_hz", "rate_filter_hz"):
+        for name in ("observer_filter_hz", "rate_filter_hz", "angle_filter_hz"):
             v = getattr(self, name)
             inf_ok = name == "observer_filter_hz"
             if not _is_num(v) or math.isnan(v) or v <= 0 or (math.isinf(v) and not inf_ok):
@@ -323,6 +334,8 @@ class ControllerConfig:
             put(name, float(v))
         if self.rate_estimate not in RATE_ESTIMATES:
             raise ControllerError(f"rate_estimate is {self.rate_estimate!r}; allowed: measured, filtered")
+        if self.angle_estimate not in ANGLE_ESTIMATES:
+            raise ControllerError(f"angle_estimate is {self.angle_estimate!r}; allowed: {', '.join(ANGLE_ESTIMATES)}")
         # drives, joint-rate limit, reference profile, feasibility
         arm = self.armature
         vals = None
@@ -350,8 +363,6 @@ class ControllerConfig:
                 raise ControllerError(f"{name} must be a finite number in {rng} (got {v!r})")
             put(name, float(v))
         if self.reference_profile == "rate-limited":
-            if self.task != 1:
-                raise ControllerError("reference_profile 'rate-limited' is for task 1; allowed with task 2: step")
             if self.joint_rate_limit <= 0:
                 raise ControllerError(
                     "reference_profile 'rate-limited' needs joint_rate_limit > 0 rad/s (got 0: the limit is off)"

@@ -33,7 +33,7 @@ from . import kernel as K
 from ._vendor.mjcapi import ADDRESSES as _MJC
 from .config import MODES, RATE_ESTIMATES, REFERENCE_PROFILES, TASKS, ControllerConfig, _is_num
 from .errors import ControllerError
-from .estimate import filter_coefficient
+from .estimate import filter_coefficient, fusion_gain
 from .fuzzy import FuzzyEstimator
 from .nominal import NominalModel, Partition
 from .reference import quintic_profile
@@ -381,6 +381,7 @@ class SwingFailureController:
         float_params[K.F_BA] = filter_coefficient(cfg.observer_filter_hz, self._dt)
         float_params[K.F_RATE] = RATE_ESTIMATES.index(cfg.rate_estimate)
         float_params[K.F_BR] = filter_coefficient(cfg.rate_filter_hz, self._dt)
+        float_params[K.F_LQ] = fusion_gain(cfg.angle_filter_hz, self._dt) if cfg.angle_estimate == "fused" else 0.0
         float_params[K.F_H] = self._dt
         float_params[K.F_PROF] = REFERENCE_PROFILES.index(cfg.reference_profile)
         float_params[K.F_WLIM] = cfg.joint_rate_limit
@@ -573,7 +574,7 @@ class SwingFailureController:
         else:  # MuJoCo through its Python bindings
             code = K.prepare(buf, nom._qpos, nom._qvel)
             if not code:
-                K.rate_filter(first, adv, buf, nom._qvel, self._int_params, self._float_params, self._state)
+                K.rate_filter(first, adv, buf, nom._qpos, nom._qvel, self._int_params, self._float_params, self._state)
                 if do_latch:
                     K.latch(t, buf, self._int_params, self._channel_params, self._state, not self._target_latched)
                 nom.compute()

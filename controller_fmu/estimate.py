@@ -25,13 +25,59 @@ import math
 
 import numpy as np
 
-__all__ = ["filter_coefficient", "RateFilter", "AppliedEstimate"]
+__all__ = ["filter_coefficient", "fusion_gain", "fusion_corner_rule", "AngleFusion", "RateFilter", "AppliedEstimate"]
 
 
 def filter_coefficient(f_hz: float, h: float) -> float:
     """``exp(-2 pi f h)``, the pole of a first-order filter of corner ``f_hz`` (Hz) sampled at
     ``h`` (s); 0.0 for ``f_hz = inf`` (no filter)."""
     return 0.0 if math.isinf(f_hz) else math.exp(-2.0 * math.pi * f_hz * h)
+
+
+def fusion_gain(f_hz: float, h: float) -> float:
+    """The angle fusion's gain ``L = 1 - exp(-2 pi f h)`` for a corner ``f_hz`` (Hz) at step ``h`` (s)."""
+    return 1.0 - math.exp(-2.0 * math.pi * f_hz * h)
+
+
+def fusion_corner_rule(sigma_q: float, sigma_r: float, h: float) -> float:
+    """Corner (Hz) of the angle fusion from the noise levels: the steady-state Kalman gain.
+
+    The model ``q_k = q_{k-1} + h qd_k + w`` (the rate's error integrated over one step,
+    ``std(w) = h sigma_r``) observed through ``q_meas = q + v`` (``std(v) = sigma_q``: the output
+    sensor's quantum / sqrt(12) and its noise, combined) has the steady-state gain
+    ``L = (-lam + sqrt(lam^2 + 4 lam)) / 2`` with ``lam = (h sigma_r / sigma_q)^2``; the corner is
+    the one whose :func:`fusion_gain` is L.
+
+    Parameters
+    ----------
+    sigma_q : float
+        Angle measurement noise std, rad (> 0).
+    sigma_r : float
+        Rate measurement noise std, rad/s (> 0).
+    h : float
+        Control step, s.
+    """
+    lam = (h * sigma_r / sigma_q) ** 2
+    gain = 0.5 * (-lam + math.sqrt(lam * lam + 4.0 * lam))
+    return -math.log(1.0 - gain) / (2.0 * math.pi * h)
+
+
+class AngleFusion:
+    """Numpy reference of the kernel's angle fusion: the measured angles (n,) fused with the
+    integrated rates, ``q_hat = q_pred + L (q_meas - q_pred)``, ``q_pred = q_hat_prev + h qd``."""
+
+    def __init__(self, f_hz: float, h: float):
+        self.gain, self.h = fusion_gain(f_hz, h), h
+        self.y = None
+
+    def __call__(self, q, qd):
+        q = np.asarray(q, dtype=float)
+        if self.y is None:
+            self.y = q.copy()
+        else:
+            pred = self.y + self.h * np.asarray(qd, dtype=float)
+            self.y = pred + self.gain * (q - pred)
+        return self.y.copy()
 
 
 class RateFilter:

@@ -604,7 +604,7 @@ _TABLE = (
         None,
         None,
         _CFG,
-        "task 1's reference: 'step' (the paper's) or 'rate-limited' (a trapezoidal path within "
+        "task 1's reference: 'step' (the paper's) or 'rate-limited' (a smooth cruise path within "
         "rate_margin * joint_rate_limit; task 1 only, needs joint_rate_limit > 0)",
     ),
     (
@@ -704,6 +704,30 @@ _TABLE = (
         _INF,
         _CFG,
         "corner of the rate estimate's filter (rate_estimate = 'filtered')",
+    ),
+    (
+        "angle_estimate",
+        "String",
+        None,
+        "parameter",
+        "fixed",
+        None,
+        None,
+        None,
+        _CFG,
+        "joint angles the law and the observer use: 'measured' or 'fused' (with the integrated rates)",
+    ),
+    (
+        "angle_filter_hz",
+        "Real",
+        None,
+        "parameter",
+        "fixed",
+        "Hz",
+        _POS,
+        _INF,
+        _CFG,
+        "corner of the angle fusion (angle_estimate = 'fused')",
     ),
 )
 #: FMU parameter base names -> ControllerConfig fields (same names); ``free_swinging`` is an input

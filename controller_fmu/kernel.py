@@ -40,8 +40,8 @@ Data layout (all arrays owned by the controller; built once in its constructor; 
   :func:`shape_offset`), then the filtered joint rates (n, :func:`rate_offset`).
 
 Rate-limited task-1 path (``F_PROF = PROFILE_RATE_LIMITED``): ``y_d = y_0 + p(t - t_p) d`` with
-``d = target - y_0`` and the scalar trapezoid ``p`` of :func:`trapezoid` (0 to 1, acceleration
-time ``t_a = F_TACC``). It is timed at its first step from the task map A there: the law's own
+``d = target - y_0`` and the scalar path ``p`` of :func:`cruise_path` (0 to 1, cycloidal
+acceleration phases of ``t_a = F_TACC``). It is timed at its first step from the task map A there: the law's own
 allocation of the passive rates ``d`` is ``x = A^+ d`` (the damped pseudo-inverse of step 5), so a
 cruise rate ``v = margin * limit / ||A^+ d||_inf`` of p keeps every active joint at ``margin`` of the
 limit at that pose; the passive joints' cruise rate is ``v_P = margin * limit / rho`` with
@@ -70,7 +70,8 @@ and rate-limited, when ``F_BA > 0`` or ``F_RLIM > 0``) is subtracted from the to
 clip; the clipped torque is the next step's tau_app; the reported estimate (``tau_dist_hat``,
 ``base_wrench_hat``) is r. With ``K_O = 0`` none of it runs (the torque is the law's, bit for bit).
 Rate estimate (``F_RATE = 1``, :func:`rate_filter`): the law and the observer see first-order
-filtered joint rates (the nominal c(q, nu) too).
+filtered joint rates (the nominal c(q, nu) too); angle fusion (``F_LQ > 0``): they see the
+measured angles fused with the integrated rates (the nominal M(q) too).
 * ``A`` (m, n_a), ``b`` (m,): the task map of the step.
 """
 
@@ -89,7 +90,7 @@ from ._vendor import mjcapi as _mjcapi
 from ._vendor.jitcache import drop_stale_cache
 from ._vendor.mjcapi import I_COMPOS, I_COMVEL, I_CRB, I_FULLM, I_KINEMATICS, I_RNE, call_full_m, call_md, call_rne
 from .attitude import attitude_scalars
-from .kernel_flight import _applied_update, rate_filter, trapezoid
+from .kernel_flight import _applied_update, cruise_path, rate_filter
 from .layout import (
     C_ALPHA,
     C_ALPHAR,
@@ -106,6 +107,7 @@ from .layout import (
     C_Y0,
     F_BA,
     F_BR,
+    F_LQ,
     F_EMIN,
     F_H,
     F_INVDT,
@@ -117,6 +119,7 @@ from .layout import (
     F_PROF,
     F_R,
     F_RATE,
+    F_LQ,
     F_RLIM,
     F_SDA,
     F_SIG0,
@@ -152,6 +155,7 @@ from .layout import (
     obs_offset,
     out_layout,
     rate_offset,
+    angle_offset,
     shape_offset,
     slices,
     state_size,
@@ -180,6 +184,7 @@ __all__ = [
     "obs_offset",
     "shape_offset",
     "rate_offset",
+    "angle_offset",
     "state_size",
     "rate_filter",
     "I_N",
@@ -212,6 +217,7 @@ __all__ = [
     "F_KOJ",
     "F_RATE",
     "F_BR",
+    "F_LQ",
     "N_F",
     "C_ALPHA",
     "C_ALPHAR",
@@ -237,7 +243,7 @@ __all__ = [
     "S_HDR",
     "PROFILE_STEP",
     "PROFILE_RATE_LIMITED",
-    "trapezoid",
+    "cruise_path",
     "MODE_TSMC",
     "MODE_AFTSMC",
     "MODE_BASELINE",
@@ -619,7 +625,7 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
             st[S_PT0] = t
             st[S_PV] = v
             st[S_PDUR] = 1.0 / v + ta
-        p, dp, ddp = trapezoid(t - st[S_PT0], st[S_PV], st[S_PDUR], fp[F_TACC])
+        p, dp, ddp = cruise_path(t - st[S_PT0], st[S_PV], st[S_PDUR], fp[F_TACC])
         for j in range(n_p):
             dy = ch[C_TARGET, j] - ch[C_Y0, j]
             yr[j] = ch[C_Y0, j] + p * dy
@@ -904,7 +910,7 @@ def full_step(
     code = prepare(meas, qpos, qvel)
     if code != 0:
         return code
-    rate_filter(first, advance, meas, qvel, ip, fp, st)
+    rate_filter(first, advance, meas, qpos, qvel, ip, fp, st)
     if do_latch:
         latch(t, meas, ip, ch, st, set_target)
     call_md(fa[I_KINEMATICS], m, d)

@@ -1,40 +1,58 @@
 """Compiled helpers of the controller's flight options (numba), called by :mod:`controller_fmu.kernel`.
 
-:func:`trapezoid` is the scalar path of the rate-limited task-1 reference (``F_PROF =
+:func:`cruise_path` is the scalar path of the rate-limited task-1 reference (``F_PROF =
 PROFILE_RATE_LIMITED``), :func:`_applied_update` the filtered, rate-limited applied disturbance
 estimate (``F_BA > 0`` or ``F_RLIM > 0``) and :func:`rate_filter` the first-order filtered joint-rate
-estimate (``F_RATE = 1``). The array layout is :mod:`controller_fmu.layout`'s.
+estimate (``F_RATE = 1``) and the fused joint angles (``F_LQ > 0``). The array layout is :mod:`controller_fmu.layout`'s.
 """
 
 from __future__ import annotations
+
+import math
 
 from numba import njit
 
 from . import layout as _layout
 from ._vendor.jitcache import drop_stale_cache
-from .layout import F_BA, F_BR, F_H, F_RATE, F_RLIM, I_M, I_N, I_NA, I_NV, S_HDR
+from .layout import F_BA, F_BR, F_H, F_LQ, F_RATE, F_RLIM, I_M, I_N, I_NA, I_NV, S_HDR
 
 # the compiled code freezes the layout's constants: numba's cache of it must follow them
 drop_stale_cache(__file__, [_layout.__file__])
 
-__all__ = ["trapezoid", "rate_filter"]
+__all__ = ["cruise_path", "rate_filter"]
 
 
 @njit(cache=True)
-def trapezoid(tau, v, T, ta):
-    """Scalar trapezoidal profile from 0 to 1: ``(p, p_dot, p_ddot)`` at ``tau`` s after its start,
-    for cruise rate ``v`` (1/s), duration ``T = 1 / v + ta`` (s) and acceleration time ``ta`` (s);
-    0 before the start, 1 after ``T``."""
+def _blend(tau, a, ta):
+    """The cycloidal acceleration phase of :func:`cruise_path` at ``tau`` in [0, ta]: ``(p, p_dot,
+    p_ddot)`` with ``p_ddot = a (1 - cos(2 pi tau / ta))`` (``a = v / ta``)."""
+    w = 2.0 * math.pi / ta
+    c = math.cos(w * tau)
+    return a * (0.5 * tau * tau - (1.0 - c) / (w * w)), a * (tau - math.sin(w * tau) / w), a * (1.0 - c)
+
+
+@njit(cache=True)
+def cruise_path(tau, v, T, ta):
+    """Scalar rate-limited path from 0 to 1: ``(p, p_dot, p_ddot)`` at ``tau`` s after its start, for
+    cruise rate ``v`` (1/s), duration ``T = 1 / v + ta`` (s) and acceleration time ``ta`` (s); 0
+    before the start, 1 after ``T``.
+
+    The acceleration phases are cycloidal, ``p_ddot = (v / ta) (1 - cos(2 pi tau / ta))``: the
+    acceleration and its rate (the jerk) start and end at zero, so the law's feed-forward torque
+    has no corner (a trapezoid's acceleration step is a torque step the size of the path's
+    inertial torque, all high-frequency). The phase covers ``v ta / 2`` as a trapezoid's does, so the
+    timing ``T = 1 / v + ta`` is the trapezoid's; its peak acceleration is ``2 v / ta``."""
     if tau <= 0.0:
         return 0.0, 0.0, 0.0
     if tau >= T:
         return 1.0, 0.0, 0.0
     a = v / ta
     if tau < ta:
-        return 0.5 * a * tau * tau, a * tau, a
+        return _blend(tau, a, ta)
     r = T - tau
     if r < ta:
-        return 1.0 - 0.5 * a * r * r, a * r, -a
+        p, dp, ddp = _blend(r, a, ta)
+        return 1.0 - p, dp, -ddp
     return v * (tau - 0.5 * ta), v, 0.0
 
 
@@ -66,22 +84,49 @@ def _applied_update(advance, fp, st, o_r, o_sh, nv):
 
 
 @njit(cache=True)
-def rate_filter(first, advance, meas, qvel, ip, fp, st):
-    """The joint rates the law and the observer use (``fp[F_RATE] = 1``; else a no-op): the
-    measured rates in ``meas`` (MuJoCo order) and ``qvel[6:]`` are replaced by their first-order
-    filter ``y = b_r y_prev + (1 - b_r) qd`` (``b_r = fp[F_BR] = exp(-2 pi f_r h)``, y_prev in
-    ``st[rate_offset:]``, ``y = qd`` at the first step). Its lag at low frequency is
-    ``b_r h / (1 - b_r)`` (2.71 ms at f_r = 50 Hz, h = 1 ms). y_prev advances only with ``advance``."""
-    if fp[F_RATE] == 0.0:
+def rate_filter(first, advance, meas, qpos, qvel, ip, fp, st):
+    """The joint rates and angles the law and the observer use (a no-op unless ``fp[F_RATE] = 1``
+    or ``fp[F_LQ] > 0``); ``meas`` in MuJoCo order, ``qpos[7:]``/``qvel[6:]`` updated with it.
+
+    * Rates (``fp[F_RATE] = 1``): the measured rates are replaced by their first-order filter
+      ``y = b_r y_prev + (1 - b_r) qd`` (``b_r = fp[F_BR] = exp(-2 pi f_r h)``, y_prev in
+      ``st[rate_offset:]``, ``y = qd`` at the first step). Its lag at low frequency is
+      ``b_r h / (1 - b_r)`` (2.71 ms at f_r = 50 Hz, h = 1 ms).
+    * Angles (``L = fp[F_LQ] > 0``): the measured angle is fused with the integrated rate, the
+      steady-state Kalman filter of ``q_k = q_{k-1} + h qd_k`` observed through ``q_meas``:
+      ``q_pred = q_hat_prev + h qd``, ``q_hat = q_pred + L (q_meas - q_pred)`` (``q_hat`` in
+      ``st[angle_offset:]``, ``q_hat = q_meas`` at the first step). Its corner is ``L / (2 pi h)`` Hz;
+      below it the angle is the measurement's, above it the integrated rate's (a motor-side
+      resolver's differenced rate integrates to its own angle, so the fused angle keeps the
+      resolver's resolution, not the output sensor's quantum).
+
+    The memories advance only with ``advance``."""
+    lq = fp[F_LQ]
+    if fp[F_RATE] == 0.0 and lq == 0.0:
         return
     n, nv, na, m = ip[I_N], ip[I_NV], ip[I_NA], ip[I_M]
     o = S_HDR + 2 * m + 2 * na + 6 * nv + nv * nv  # rate_offset(nv, m, na)
-    b = fp[F_BR]
     i_qd = 4 + n + 6
-    for i in range(n):
-        x = meas[i_qd + i]
-        y = x if first else b * st[o + i] + (1.0 - b) * x
-        if advance:
-            st[o + i] = y
-        meas[i_qd + i] = y
-        qvel[6 + i] = y
+    if fp[F_RATE] != 0.0:
+        b = fp[F_BR]
+        for i in range(n):
+            x = meas[i_qd + i]
+            y = x if first else b * st[o + i] + (1.0 - b) * x
+            if advance:
+                st[o + i] = y
+            meas[i_qd + i] = y
+            qvel[6 + i] = y
+    if lq > 0.0:
+        oq = o + n  # angle_offset(nv, m, na)
+        h = fp[F_H]
+        for i in range(n):
+            x = meas[4 + i]
+            if first:
+                y = x
+            else:
+                pred = st[oq + i] + h * meas[i_qd + i]
+                y = pred + lq * (x - pred)
+            if advance:
+                st[oq + i] = y
+            meas[4 + i] = y
+            qpos[7 + i] = y

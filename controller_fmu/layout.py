@@ -15,6 +15,7 @@ __all__ = [
     "obs_offset",
     "shape_offset",
     "rate_offset",
+    "angle_offset",
     "state_size",
     "I_N",
     "I_NV",
@@ -46,6 +47,7 @@ __all__ = [
     "F_KOJ",
     "F_RATE",
     "F_BR",
+    "F_LQ",
     "N_F",
     "C_ALPHA",
     "C_ALPHAR",
@@ -101,8 +103,9 @@ I_N, I_NV, I_NU, I_NA, I_NP, I_M, I_TASK, I_MODE, I_HDR = range(9)
     F_KOJ,
     F_RATE,
     F_BR,
+    F_LQ,
     N_F,
-) = range(22)
+) = range(23)
 # per-channel rows of ch
 (C_ALPHA, C_ALPHAR, C_K, C_ETA, C_INVB, C_KP, C_KD, C_INVS, C_INVSD, C_GDT, C_TMAX, C_TARGET, C_Y0, N_CH) = range(14)
 # state header of st
@@ -158,6 +161,11 @@ def rate_offset(nv: int, m: int, n_a: int) -> int:
     return shape_offset(nv, m, n_a) + 2 * nv
 
 
+def angle_offset(nv: int, m: int, n_a: int) -> int:
+    """Start of the angle fusion's memory in ``st``: the fused joint angles (nv - 6)."""
+    return rate_offset(nv, m, n_a) + nv - 6
+
+
 def state_size(nv: int, m: int, n_a: int) -> int:
     """Length of ``st``."""
-    return rate_offset(nv, m, n_a) + nv - 6
+    return angle_offset(nv, m, n_a) + nv - 6

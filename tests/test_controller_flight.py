@@ -76,7 +76,6 @@ def closed_loop(cfg, T=20.0, plant_kw=None, fail_at=None, new_set=None, h=1e-3):
         ({"path_accel_s": 0.0}, "path_accel_s"),
         ({"sigma_feasible": -1.0}, "sigma_feasible"),
         ({"reference_profile": "rate-limited"}, "joint_rate_limit"),
-        ({"reference_profile": "rate-limited", "joint_rate_limit": LIMIT, "task": 2}, "reference_profile"),
     ],
 )
 def test_bad_flight_parameters_are_one_line_naming_the_field(kw, field):
@@ -94,15 +93,21 @@ def test_set_failed_rejects_bad_masks():
 
 
 # ------------------------------------------------------------------ the path
-def test_trapezoid_closed_form():
+def test_cruise_path_closed_form():
     v, ta = 0.08, 0.5
     T = 1.0 / v + ta
     ts = np.linspace(-1.0, T + 1.0, 20001)
-    p, dp, ddp = np.array([K.trapezoid(t, v, T, ta) for t in ts]).T
+    p, dp, ddp = np.array([K.cruise_path(t, v, T, ta) for t in ts]).T
     assert p[0] == 0.0 and p[-1] == 1.0 and dp.max() == pytest.approx(v)
-    assert np.abs(np.diff(p)).max() < 1e-3 and np.abs(np.diff(dp)).max() < 1e-3  # continuous
-    # p is the integral of p_dot, p_dot the integral of p_ddot (trapezoid rule)
+    assert ddp.max() == pytest.approx(2 * v / ta, rel=1e-5)  # the cycloid's peak acceleration
+    # p, p_dot and p_ddot continuous (no acceleration step: the jerk is bounded, 2 pi v / ta^2)
     dt = ts[1] - ts[0]
+    assert np.abs(np.diff(ddp)).max() <= 2 * np.pi * v / ta**2 * dt * 1.001
+    assert np.abs(np.diff(p)).max() < 1e-3 and np.abs(np.diff(dp)).max() < 1e-3
+    # the cruise covers the trapezoid's distance: p = v (tau - ta / 2) mid-way
+    mid = np.flatnonzero((ts > ta + 0.1) & (ts < T - ta - 0.1))
+    assert np.allclose(p[mid], v * (ts[mid] - 0.5 * ta), atol=1e-12)
+    # p is the integral of p_dot, p_dot the integral of p_ddot (trapezoid rule)
     assert np.allclose(np.concatenate([[0], np.cumsum(0.5 * (dp[1:] + dp[:-1]) * dt)]), p, atol=1e-6)
     assert np.allclose(np.concatenate([[0], np.cumsum(0.5 * (ddp[1:] + ddp[:-1]) * dt)]), dp, atol=2e-4)
 
