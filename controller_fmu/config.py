@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .errors import ControllerError
+from .flight import ANGLE_FILTER_HZ, ESTIMATE_RATE_LIMIT, FLIGHT_ARMATURE_KGM2, JOINT_RATE_LIMIT, PATH_ACCEL_S
 from .observer import FLIGHT_GAIN, check_gain
 
 __all__ = ["ControllerConfig", "MODES", "TASKS", "REFERENCE_PROFILES", "RATE_ESTIMATES", "ANGLE_ESTIMATES"]
@@ -139,10 +140,11 @@ class ControllerConfig:
         take the largest); :func:`controller_fmu.gains.observer_gain_rule` gives them from the
         nominal model, the rate noise and the step (docs/design.md §13.5 rule 1).
     observer_rate_limit : float
-        Rate limit R of the applied estimate, N.m/s per joint (>= 0; 0 = off, default): the torque
+        Rate limit R of the applied estimate, N.m/s per joint (>= 0; 0 = off; default
+        :data:`controller_fmu.flight.ESTIMATE_RATE_LIMIT`, 1865.6): the torque
         subtracted at the active joints follows the observer's residual r through
         ``|r_a,k - r_a,(k-1)| <= R h``, starting at 0 (the soft start); ``tau_dist_hat`` stays r.
-        docs/design.md §13.4: ``R = 8 beta HF_max / W`` = 1866 N.m/s (beta = 1/2).
+        docs/design.md §13.4: ``R = 8 beta HF_max / W`` (beta = 1/2).
     observer_filter_hz : float
         Corner of a first-order filter on r before the rate limit, Hz (> 0; inf = off, default),
         sampled exactly (pole ``exp(-2 pi f h)``): with the observer's own lag a second-order
@@ -154,35 +156,38 @@ class ControllerConfig:
     rate_filter_hz : float
         Corner of the rate estimate's filter, Hz (finite, > 0), default 50.
     angle_estimate : {"measured", "fused"}
-        The joint angles the law and the observer use: "measured" (default) or the measured
+        The joint angles the law and the observer use: "measured" or (default) the measured
         angles fused with the integrated rates at corner ``angle_filter_hz`` (the steady-state
         Kalman filter of :func:`controller_fmu.estimate.fusion_corner_rule`): an output-side
         sensor's quantum then stays out of the error, the sliding variables and M(q).
     angle_filter_hz : float
-        Corner of the angle fusion, Hz (finite, > 0), default 0.5.
+        Corner of the angle fusion, Hz (finite, > 0), default
+        :data:`controller_fmu.flight.ANGLE_FILTER_HZ` (0.129 Hz: the rule at the "nominal" sensors).
     armature : float or sequence (n)
         Reflected rotor inertia ``J_m N^2`` of each joint's drive in the nominal model, kg.m^2
-        (>= 0; MuJoCo's ``dof_armature`` of the arm joints), default 0 (the paper's arm). A
+        (>= 0; MuJoCo's ``dof_armature`` of the arm joints), default the flight arm's 100 kg.m^2
+        (docs/design.md §13.2; the paper's arm has 0). A
         free-swinging joint is decoupled from its gear: its armature is 0 in the nominal model
         while it is passive (from the step its failure is reported on).
     reference_profile : {"step", "rate-limited"}
-        Task 1's reference. "step" (default): the constant target from the first step (the
-        paper's task 1). "rate-limited": a rate-limited path (cycloidal acceleration phases) from the latched passive angles to
+        Task 1's reference. "step": the constant target from the first step (the paper's task 1).
+        "rate-limited" (default): a rate-limited path (cycloidal acceleration phases) from the latched passive angles to
         the targets whose cruise keeps the law's own allocation within ``rate_margin`` of
         ``joint_rate_limit`` at the latched pose (:mod:`controller_fmu.kernel`: ``v_P = rate_margin
         joint_rate_limit / rho``, ``rho = ||A^+ d||_inf / ||d||_inf``); needs ``joint_rate_limit >
         0``. Task 2 keeps its quintic over ``move_time`` under either value (a smooth
         reference already; the joint-rate limit still applies).
     joint_rate_limit : float
-        Rate limit of every active joint, rad/s (>= 0; 0 = off, default). 0.0698 rad/s (4 deg/s)
-        is the SSRMS class. On: the active accelerations are bounded so that every active joint's
+        Rate limit of every active joint, rad/s (>= 0; 0 = off). Default 0.0698 rad/s (4 deg/s),
+        the SSRMS class. On: the active accelerations are bounded so that every active joint's
         rate stays within the limit one control step ahead (see
         :class:`SwingFailureController`).
     rate_margin : float
         Fraction of ``joint_rate_limit`` the rate-limited path plans for, in (0, 1], default 0.8
         (the rest is the reserve of the sliding law and the disturbance).
     path_accel_s : float
-        Acceleration (and deceleration) time of the rate-limited path, s (> 0), default 0.5.
+        Acceleration (and deceleration) time of the rate-limited path, s (> 0), default
+        :data:`controller_fmu.flight.PATH_ACCEL_S` (2 s).
     sigma_feasible : float
         A passive set reported at run time (:meth:`SwingFailureController.set_failed`) is
         infeasible when ``sigma_min(A) < sigma_feasible`` at the step it is reported (>= 0),
@@ -219,17 +224,17 @@ class ControllerConfig:
     lqr_q: object = (1.0, 1.0)
     lqr_r: float = 1.0
     observer_gain: object = FLIGHT_GAIN
-    observer_rate_limit: float = 0.0
+    observer_rate_limit: float = ESTIMATE_RATE_LIMIT
     observer_filter_hz: float = math.inf
     rate_estimate: str = "measured"
     rate_filter_hz: float = 50.0
-    angle_estimate: str = "measured"
-    angle_filter_hz: float = 0.5
-    armature: object = 0.0
-    reference_profile: str = "step"
-    joint_rate_limit: float = 0.0
+    angle_estimate: str = "fused"
+    angle_filter_hz: float = ANGLE_FILTER_HZ
+    armature: object = FLIGHT_ARMATURE_KGM2
+    reference_profile: str = "rate-limited"
+    joint_rate_limit: float = JOINT_RATE_LIMIT
     rate_margin: float = 0.8
-    path_accel_s: float = 0.5
+    path_accel_s: float = PATH_ACCEL_S
     sigma_feasible: float = 0.05
 
     def __post_init__(self):

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from controller_fmu.flight import PAPER_LAW
 from plant import FreeFloatingPlant, PlantConfig
 from plant.hardware import profile_fields
 from verification.cosim.inprocess import build_pair, run_inprocess
@@ -106,7 +107,9 @@ def test_compiled_loop_is_the_python_loop_bit_for_bit(case):
 
 def test_a_diverging_run_ends_with_the_same_status_and_trace():
     # a clip far above the rating and a disturbance x40: the state runs away
-    sc = study_scenario(1).replace(duration=20.0, params={"eta": 1.5, "tau_max": 1e12, "observer_gain": 0.0})
+    sc = study_scenario(1).replace(
+        duration=20.0, params={"eta": 1.5, "tau_max": 1e12, "observer_gain": 0.0, **PAPER_LAW}
+    )
     sc = sc.replace(dist_amplitude=tuple(40.0 * a for a in sc.dist_amplitude))
     (a, *_), (b, *_) = _both(sc)
     assert a.meta["status"] != "ok"
@@ -165,13 +168,15 @@ import numpy as np
 from numba.core.registry import CPUDispatcher
 import controller_fmu.kernel as CK, plant.kernel as PK
 from controller_fmu import ControllerConfig, SwingFailureController
+from controller_fmu.flight import PAPER_LAW
+PAPER = dict(PAPER_LAW, armature=0.0)
 from plant import FreeFloatingPlant, PlantConfig
 from plant.hardware import profile_fields
 assert CK.__file__.startswith(sys.argv[1]) and PK.__file__.startswith(sys.argv[1]), (CK.__file__, PK.__file__)
 CK.warm_up(); PK.warm_up()
 # the adapters' per-step kernel calls: the plant's do_step / outputs_vector, the controller's step_into
 plant = FreeFloatingPlant()
-ctrl = SwingFailureController(ControllerConfig(free_swinging=(True, False, False, False, False, False, False)))
+ctrl = SwingFailureController(ControllerConfig(free_swinging=(True, False, False, False, False, False, False), **PAPER))
 sl = plant.output_slices
 gather = ctrl.gather_map(np.concatenate([np.arange(sl[b].start, sl[b].stop)
                                           for b in ("q", "qd", "base_quat", "base_omega", "base_vel")]))

@@ -6,16 +6,20 @@ import numpy as np
 import pytest
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
+from controller_fmu.flight import PAPER_LAW
 
 Q0 = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
 FS1 = (False, False, False, True, False, True, False)  # joints 4 and 6 passive
 FS2 = (False, False, False, False, True, False, False)  # joint 5 passive
+#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
+PAPER = dict(PAPER_LAW, armature=0.0)
+
 TGT = tuple(Q0 + np.radians(20.0) * np.array(FS1))
 REST = (np.zeros(7), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3))
 
 
 def make(**kw):
-    base = dict(mode="TSMC", task=1, free_swinging=FS1, target=TGT)
+    base = dict(PAPER, mode="TSMC", task=1, free_swinging=FS1, target=TGT)
     base.update(kw)
     return SwingFailureController(ControllerConfig(**base))
 
@@ -35,8 +39,8 @@ def test_public_names():
 
 @pytest.mark.parametrize("mode,code", [("TSMC", 0), ("AFTSMC", 1), ("baseline", 2)])
 def test_mode_codes(mode, code):
-    assert ControllerConfig(mode=code, free_swinging=FS1).mode == mode
-    assert ControllerConfig(mode=mode.lower(), free_swinging=FS1).mode_code == code
+    assert ControllerConfig(**PAPER, mode=code, free_swinging=FS1).mode == mode
+    assert ControllerConfig(**PAPER, mode=mode.lower(), free_swinging=FS1).mode_code == code
 
 
 def test_m_and_outputs_shapes():

@@ -19,6 +19,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from controller_fmu import ControllerConfig, SwingFailureController
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.nominal import DEFAULT_MODEL
 from controller_fmu.sliding import equivalent_term, manifold, sat
 
@@ -27,6 +28,9 @@ TASK1 = (3, 5)  # joints 4 and 6 (0-based)
 TASK2 = (4,)  # joint 5
 DIST_T1 = np.array([20.0, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0])
 DIST_T2 = np.array([20.0, 20.0, 20.0, 20.0, 0.0, 0.0, 0.0])
+#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
+PAPER = dict(PAPER_LAW, armature=0.0)
+
 TARGET_OFFSET = math.radians(20.0)
 
 
@@ -51,6 +55,7 @@ def run_loop(
     params.setdefault("observer_gain", 0.0)  # the paper's law (the observer has its own tests)
     ctrl = SwingFailureController(
         ControllerConfig(
+            **PAPER,
             mode=mode,
             task=task,
             eta=eta,

@@ -16,7 +16,11 @@ from controller_fmu import ControllerConfig, NominalModel, Partition, SwingFailu
 from controller_fmu import kernel as K
 from controller_fmu.attitude import attitude_kinematics
 from controller_fmu.coupling import coupling_matrices, eef_acceleration_map, sigma_min, torque_inverse
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.nominal import DEFAULT_MODEL
+
+#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
+PAPER = dict(PAPER_LAW, armature=0.0)
 
 N = 7
 
@@ -172,6 +176,7 @@ def test_controller_torque_realises_y_dd_cmd(seed, task, mode):
     target = q + rng.normal(0, 0.3, N)
     ctrl = SwingFailureController(
         ControllerConfig(
+            **PAPER,
             mode=mode,
             task=task,
             free_swinging=tuple(bool(x) for x in mask),
@@ -233,7 +238,7 @@ def test_task_map_matches_finite_differences(task, seed):
     q, qd, quat, w, v = state
     mask = random_mask(rng, 1 if task == 2 else 2)
     ctrl = SwingFailureController(
-        ControllerConfig(mode="TSMC", task=task, free_swinging=tuple(bool(x) for x in mask), target=tuple(q))
+        ControllerConfig(**PAPER, mode="TSMC", task=task, free_swinging=tuple(bool(x) for x in mask), target=tuple(q))
     )
     qb0 = quat + rng.normal(0, 0.1, 4)
     qb0 /= np.linalg.norm(qb0)
@@ -312,9 +317,9 @@ def test_sigma_min_of_default_study_configurations():
     """Dynamic coupling degree at q0 (docs/design.md §3.4: 0.292 and 0.169)."""
     q0 = np.radians([0, 30, 30, -60, 30, 30, 0])
     zero = np.zeros(3)
-    c1 = SwingFailureController(ControllerConfig(mode="TSMC", free_swinging=(0, 0, 0, 1, 0, 1, 0)))
+    c1 = SwingFailureController(ControllerConfig(**PAPER, mode="TSMC", free_swinging=(0, 0, 0, 1, 0, 1, 0)))
     c1.step(0.0, q0, np.zeros(7), [1, 0, 0, 0], zero, zero)
-    c2 = SwingFailureController(ControllerConfig(mode="TSMC", task=2, free_swinging=(0, 0, 0, 0, 1, 0, 0)))
+    c2 = SwingFailureController(ControllerConfig(**PAPER, mode="TSMC", task=2, free_swinging=(0, 0, 0, 0, 1, 0, 0)))
     c2.step(0.0, q0, np.zeros(7), [1, 0, 0, 0], zero, zero)
     s1, s2 = c1.outputs()["sigma_min"], c2.outputs()["sigma_min"]
     assert s1 == pytest.approx(sigma_min(c1.task_map()[0]), rel=1e-9)
@@ -328,7 +333,12 @@ def test_near_singular_coupling_is_damped_and_finite():
     zero = np.zeros(3)
     ctrl = SwingFailureController(
         ControllerConfig(
-            mode="AFTSMC", task=2, free_swinging=(1, 0, 0, 0, 0, 0, 0), target=tuple(q0 + 0.3), observer_gain=0.0
+            **PAPER,
+            mode="AFTSMC",
+            task=2,
+            free_swinging=(1, 0, 0, 0, 0, 0, 0),
+            target=tuple(q0 + 0.3),
+            observer_gain=0.0,
         )
     )
     for k in range(5):
@@ -340,7 +350,9 @@ def test_near_singular_coupling_is_damped_and_finite():
     assert np.abs(tau).max() < 1e4
     # sweeping the base attitude error through an approach to the singularity: torques stay bounded
     ctrl2 = SwingFailureController(
-        ControllerConfig(mode="TSMC", task=2, free_swinging=(0, 0, 0, 1, 0, 0, 0), target=tuple(q0), observer_gain=0.0)
+        ControllerConfig(
+            **PAPER, mode="TSMC", task=2, free_swinging=(0, 0, 0, 1, 0, 0, 0), target=tuple(q0), observer_gain=0.0
+        )
     )
     peaks = []
     for qe in np.radians(np.linspace(-60, -1, 12)):

@@ -16,6 +16,7 @@ import pytest
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
 from controller_fmu.estimate import AppliedEstimate, RateFilter, filter_coefficient
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.gains import joint_row_norms, observer_gain_rule
 from controller_fmu.nominal import DEFAULT_MODEL, NominalModel
 from controller_fmu.observer import MomentumObserver
@@ -49,7 +50,16 @@ class _Truth:
 
 
 def _ctrl(**kw):
-    base = dict(mode="TSMC", task=1, free_swinging=FS, eta=0.3, tau_max=2000.0, target=tuple(Q0 + np.where(FS, 0.1, 0)))
+    base = dict(
+        PAPER_LAW,
+        armature=0.0,
+        mode="TSMC",
+        task=1,
+        free_swinging=FS,
+        eta=0.3,
+        tau_max=2000.0,
+        target=tuple(Q0 + np.where(FS, 0.1, 0)),
+    )
     base.update(kw)
     return SwingFailureController(ControllerConfig(**base))
 
@@ -115,11 +125,11 @@ def test_rate_filter_step_response_and_lag():
     st = np.zeros(K.state_size(8, 1, 1))
     meas, qvel = np.zeros(4 + 2 + 8), np.zeros(8)
     i_qd = 4 + 2 + 6
-    K.rate_filter(True, True, meas, qvel, ip, fp, st)  # y_0 = qd_0 = 0
+    K.rate_filter(True, True, meas, np.zeros(7 + 2), qvel, ip, fp, st)  # y_0 = qd_0 = 0
     ys = []
     for _ in range(200):
         meas[i_qd:], qvel[6:] = (1.0, -2.0), (1.0, -2.0)
-        K.rate_filter(False, True, meas, qvel, ip, fp, st)
+        K.rate_filter(False, True, meas, np.zeros(7 + 2), qvel, ip, fp, st)
         assert np.array_equal(meas[i_qd:], qvel[6:])
         ys.append(meas[i_qd:].copy())
     t = h * np.arange(1, 201)[:, None]
@@ -207,7 +217,7 @@ def test_defaults_and_unused_options_are_bit_identical():
     ra_a, _, tau_a, _ = _closed_loop(a, 400)
     ra_b, _, tau_b, _ = _closed_loop(b, 400)
     assert np.array_equal(tau_a, tau_b) and np.array_equal(ra_a, ra_b)
-    cfg = ControllerConfig(free_swinging=FS)
+    cfg = ControllerConfig(free_swinging=FS, **PAPER_LAW, armature=0.0)
     assert (cfg.observer_rate_limit, cfg.observer_filter_hz, cfg.rate_estimate) == (0.0, math.inf, "measured")
 
 

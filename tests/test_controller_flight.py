@@ -13,6 +13,7 @@ import pytest
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
 from controller_fmu.coupling import coupling_matrices
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.nominal import NominalModel, Partition
 from plant import FreeFloatingPlant, PlantConfig
 
@@ -27,6 +28,9 @@ DIST_T1 = (20.0, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0)  # N.m at 0.2 Hz (tests/test_co
 
 
 def _cfg(**kw):
+    """The paper's law on the paper's arm, with the features a test sets on top."""
+    for k, v in dict(PAPER_LAW, armature=0.0).items():
+        kw.setdefault(k, v)
     kw.setdefault("free_swinging", FS46)
     kw.setdefault("target", tuple(Q0 + D20 * np.array(FS46)))
     return ControllerConfig(**kw)
@@ -129,8 +133,9 @@ def test_path_timing_at_the_study_start_pose_by_hand():
     assert v_p == pytest.approx(0.0281, abs=1e-4)
     st = ctrl._state
     assert st[K.S_PV] * D20 == pytest.approx(v_p, rel=1e-9)
-    assert st[K.S_PDUR] == pytest.approx(D20 / v_p + 0.5, rel=1e-9)
-    assert st[K.S_PDUR] == pytest.approx(12.9, abs=0.05)
+    ta = ctrl.config.path_accel_s
+    assert st[K.S_PDUR] == pytest.approx(D20 / v_p + ta, rel=1e-9)
+    assert st[K.S_PDUR] == pytest.approx(12.4 + ta, abs=0.05)
     assert np.abs(ctrl.outputs()["e"]).max() == 0.0  # the path starts at the latched angles
 
 

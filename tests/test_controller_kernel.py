@@ -17,12 +17,17 @@ from controller_fmu import ControllerConfig, ControllerError, SwingFailureContro
 from controller_fmu import kernel as K
 from controller_fmu.attitude import attitude_kinematics
 from controller_fmu.coupling import coupling_matrices, torque_inverse
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.fuzzy import basis
 from controller_fmu.nominal import DEFAULT_MODEL, NominalModel, Partition
 from controller_fmu.observer import MomentumObserver
 from controller_fmu.sliding import equivalent_term, manifold, sat
 
 Q0 = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
+
+
+#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
+PAPER = dict(PAPER_LAW, armature=0.0)
 
 
 def _spd(rng, k, cond=1e3):
@@ -203,6 +208,7 @@ def test_kernel_step_equals_numpy_reference_on_a_closed_loop(mode, task, ko):
     eta = 0.1 if task == 1 else 0.05
     ctrl = SwingFailureController(
         ControllerConfig(
+            **PAPER,
             mode=mode,
             task=task,
             free_swinging=fs,
@@ -256,7 +262,7 @@ def test_step_into_equals_step_and_outputs_bit_for_bit(mode, task, ko):
     on, its n + 6 outputs appended)."""
     passive = (3, 5) if task == 1 else (4,)
     fs = tuple(i in passive for i in range(7))
-    cfg = ControllerConfig(mode=mode, task=task, free_swinging=fs, tau_max=400.0, observer_gain=ko)
+    cfg = ControllerConfig(**PAPER, mode=mode, task=task, free_swinging=fs, tau_max=400.0, observer_gain=ko)
     a, b = SwingFailureController(cfg), SwingFailureController(cfg)
     truth = _Truth(passive)
     rng = np.random.default_rng(4)

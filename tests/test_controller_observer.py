@@ -16,9 +16,13 @@ import pytest
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.observer import GAIN_STEP_MAX, MomentumObserver, check_gain
 from verification.cosim.inprocess import build_pair, run_inprocess
 from verification.scenario import scenario_from_dict
+
+#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
+PAPER = dict(PAPER_LAW, armature=0.0)
 
 KO = 60.0  # a decade above a 1 Hz disturbance, K_O h = 0.06
 AMP = [40.0, 150.0, 80.0, 0.0, 4.0, 0.0, 0.0]  # N.m (joint 7: 0.07 kg.m^2, left out)
@@ -158,7 +162,10 @@ def test_mid_run_failure_no_torque_spike():
     acceleration change)."""
     tf, rating = 2.0, 2332.0
     sc = _scenario(
-        failure_time_s=tf, duration_s=3.5, controller="AFTSMC", params=dict(eta=0.3, observer_gain=KO, tau_max=rating)
+        failure_time_s=tf,
+        duration_s=3.5,
+        controller="AFTSMC",
+        params=dict(PAPER_LAW, eta=0.3, observer_gain=KO, tau_max=rating),
     )
     tr, r, _, sat = _run(sc)
     t = tr.t
@@ -178,7 +185,7 @@ def test_low_tau_max_observer_sees_the_clipped_torque_and_the_loop_stays_bounded
     """tau_max = 200 N.m: above the disturbance (<= 170 N.m) but far below the law's transient
     (~2700 N.m): the command is clipped most of the first second."""
     tau_max = 200.0
-    sc = _scenario(duration_s=8.0, params=dict(eta=1.5, observer_gain=KO, tau_max=tau_max))
+    sc = _scenario(duration_s=8.0, params=dict(PAPER_LAW, eta=1.5, observer_gain=KO, tau_max=tau_max))
     tr, r, _, sat = _run(sc)
     act = ~np.array(sc.free_swinging())
     assert np.abs(tr.signals["tau"]).max() <= tau_max
@@ -266,7 +273,7 @@ def test_reset_clears_the_observer_and_repeats_the_run():
 
 def test_non_advancing_step_uses_the_held_estimate():
     fs = (False, False, False, True, False, True, False)
-    ctrl = SwingFailureController(ControllerConfig(mode="TSMC", free_swinging=fs, observer_gain=KO))
+    ctrl = SwingFailureController(ControllerConfig(**PAPER, mode="TSMC", free_swinging=fs, observer_gain=KO))
     q = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
     rest = (np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3))
     ctrl.step(0.0, q, np.zeros(7), *rest)
@@ -282,15 +289,15 @@ def test_non_advancing_step_uses_the_held_estimate():
 def test_bad_observer_gain_is_rejected_naming_the_field(value):
     fs = (False, False, False, True, False, True, False)
     with pytest.raises(ControllerError, match=r"^observer_gain must be a finite number in \[0, 1000\] 1/s"):
-        ControllerConfig(free_swinging=fs, observer_gain=value, control_step=1e-3)
+        ControllerConfig(**PAPER, free_swinging=fs, observer_gain=value, control_step=1e-3)
 
 
 def test_gain_bound_follows_the_control_step():
     fs = (False, False, False, True, False, True, False)
-    assert ControllerConfig(free_swinging=fs, observer_gain=1000.0).observer_gain == 1000.0
-    assert ControllerConfig(free_swinging=fs, observer_gain=100, control_step=0.01).observer_gain == 100.0
+    assert ControllerConfig(**PAPER, free_swinging=fs, observer_gain=1000.0).observer_gain == 1000.0
+    assert ControllerConfig(**PAPER, free_swinging=fs, observer_gain=100, control_step=0.01).observer_gain == 100.0
     with pytest.raises(ControllerError, match=r"observer_gain .* \[0, 100\] 1/s"):
-        ControllerConfig(free_swinging=fs, observer_gain=100.5, control_step=0.01)
+        ControllerConfig(**PAPER, free_swinging=fs, observer_gain=100.5, control_step=0.01)
     assert check_gain(0, 1e-3) == 0.0 and GAIN_STEP_MAX == 1.0
 
 

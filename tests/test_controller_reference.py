@@ -9,7 +9,11 @@ from hypothesis import strategies as st
 
 from controller_fmu import ControllerConfig, SwingFailureController
 from controller_fmu.baseline import lqr_pd_gains, pd_command, pd_gains_closed_form
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.reference import quintic, quintic_profile
+
+#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
+PAPER = dict(PAPER_LAW, armature=0.0)
 
 
 @given(y0=st.floats(-3, 3), yf=st.floats(-3, 3), T=st.floats(0.5, 60))
@@ -46,7 +50,7 @@ def test_task2_controller_tracks_quintic_reference():
     fs = (False,) * 4 + (True, False, False)
     tgt = q0 + np.radians(20) * np.array(fs)
     ctrl = SwingFailureController(
-        ControllerConfig(mode="TSMC", task=2, free_swinging=fs, target=tuple(tgt), move_time=20.0)
+        ControllerConfig(**PAPER, mode="TSMC", task=2, free_swinging=fs, target=tuple(tgt), move_time=20.0)
     )
     z = np.zeros(3)
     ctrl.step(2.0, q0, np.zeros(7), [1, 0, 0, 0], z, z)  # latches t0 = 2 s
@@ -73,7 +77,7 @@ def test_baseline_controller_uses_pd_law():
     fs = (False, False, False, True, False, True, False)
     tgt = q0 + np.radians(20) * np.array(fs)
     ctrl = SwingFailureController(
-        ControllerConfig(mode="baseline", free_swinging=fs, target=tuple(tgt), lqr_q=(4.0, 1.0), lqr_r=1.0)
+        ControllerConfig(**PAPER, mode="baseline", free_swinging=fs, target=tuple(tgt), lqr_q=(4.0, 1.0), lqr_r=1.0)
     )
     kp, kd = pd_gains_closed_form(4.0, 1.0, 1.0)
     assert np.allclose(ctrl.kp, kp) and np.allclose(ctrl.kd, kd)

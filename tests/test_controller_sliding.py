@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from controller_fmu import ControllerConfig, SwingFailureController
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.sliding import (
     equivalent_term,
     manifold,
@@ -25,6 +26,10 @@ finite = st.floats(-1e3, 1e3, allow_nan=False)
 
 
 # ------------------------------------------------------------------ saturation
+#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
+PAPER = dict(PAPER_LAW, armature=0.0)
+
+
 @given(s=finite, b=st.floats(1e-3, 1.0))
 def test_sat_odd_bounded_and_sign_outside(s, b):
     assert sat(-s, b) == -sat(s, b)
@@ -99,7 +104,7 @@ def test_controller_law_matches_reference_functions():
     target = q0 + np.radians([0, 0, 0, 20, 0, -7, 0])
     ctrl = SwingFailureController(
         ControllerConfig(
-            mode="TSMC", free_swinging=fs, target=tuple(target), eta=(1.5, 0.7), k=(0.1, 0.2), b=(0.03, 0.05)
+            **PAPER, mode="TSMC", free_swinging=fs, target=tuple(target), eta=(1.5, 0.7), k=(0.1, 0.2), b=(0.03, 0.05)
         )
     )
     rng = np.random.default_rng(1)

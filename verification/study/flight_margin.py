@@ -200,7 +200,7 @@ def flight_margin_runs(
     doc = _read(path, key)
     if doc is not None:
         return dict(doc, cached=True, simulations=0, wall_s=time.perf_counter() - t0, path=str(path))
-    settings = {"rule": rule, "cache_dir": str(cache_dir), "code": code, "min_alpha": FLIGHT_MIN_ALPHA}
+    settings = {"rule": rule, "cache_dir": str(cache_dir), "code": code, "min_alpha": FLIGHT_MIN_ALPHA, "flight": True}
     ex = executor or SerialExecutor()
     if progress:
         progress(

@@ -8,6 +8,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from controller_fmu.flight import PAPER_LAW
 from controller_fmu.observer import FLIGHT_GAIN
 
 from ..errors import FreeswingInputError
@@ -236,9 +237,9 @@ def headline_k_n(scenario: Scenario) -> float:
 
 
 def _job_scenario(spec: RunSpec, K_n: float, base: Scenario, dist_scale: float = 1.0) -> Scenario:
-    # the observer gain is always explicit: the paper's runs stay the paper's law whatever the
-    # controller's default
-    params = {"K_n": float(K_n), "observer_gain": float(spec.observer_gain)}
+    # the observer gain and the flight features are always explicit: the paper's runs stay the
+    # paper's law whatever the controller's defaults
+    params = {"K_n": float(K_n), "observer_gain": float(spec.observer_gain), **PAPER_LAW}
     if spec.eta is not None:
         params["eta"] = float(spec.eta)
     name = f"{spec.key}-Kn{K_n:g}" + ("" if dist_scale == 1.0 else f"-dist{dist_scale:g}")

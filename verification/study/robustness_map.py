@@ -68,9 +68,12 @@ from typing import Any
 
 import numpy as np
 
+from controller_fmu.flight import PAPER_LAW
+
 from .. import atomic
 from ..errors import FreeswingInputError
 from ..harness.alpha import ALPHA_MAX, ALPHA_RTOL, bracket_alpha, scale_disturbance
+from ..scenario import ARM_PRESETS
 from .map_file import MAP_FILE, MAP_SCHEMA, fmt_alpha
 from .plan import DIVERGED_ERR_DEG, headline_k_n, study_scenario
 
@@ -252,8 +255,13 @@ def _model_path(base: str) -> Path:
     return Path(plant.__file__).resolve().parent / "models" / BASES[base]
 
 
-def cell_scenario(cell: dict, duration: float):
-    """The scenario of a cell at disturbance scale 1, and the (amplitude, bias) alpha multiplies."""
+def cell_scenario(cell: dict, duration: float, *, flight: bool = False):
+    """The scenario of a cell at disturbance scale 1, and the (amplitude, bias) alpha multiplies.
+
+    The map's cells run the paper's laws (:data:`controller_fmu.flight.PAPER_LAW`, the paper's arm,
+    exact sensing) at the cell's observer gain; with ``flight`` the cell runs the flight
+    configuration instead (the controller's defaults at the cell's eta and observer gain) on the
+    flight arm with the plant at the "nominal" hardware profile (CTL-ROB-003)."""
     task, law, eta = MAP_CONTROLLERS[cell["key"]]
     base = study_scenario(task)
     amp = np.broadcast_to(np.asarray(base.dist_amplitude, float), (base.n,)).copy()
@@ -263,7 +271,17 @@ def cell_scenario(cell: dict, duration: float):
         mask[list(keep)] = True
         amp[~mask] = 0.0
     params = {"K_n": headline_k_n(base), "eta": float(eta), "observer_gain": float(cell["observer_gain"])}
+    extra: dict = {}
+    if flight:
+        extra = dict(
+            armature=ARM_PRESETS["flight"][0],
+            gear_ratio=ARM_PRESETS["flight"][1],
+            hardware=(("hardware_profile", "nominal"), ("noise_seed", 1)),
+        )
+    else:
+        params.update(PAPER_LAW)
     sc = base.replace(
+        **extra,
         controller=law,
         duration=float(duration),
         params=params,
@@ -457,7 +475,7 @@ def cell_evaluator(cell: dict, settings: dict, stats: dict) -> tuple:
         "full" runs to the end.
     """
     rule = settings["rule"]
-    sc1, ref = cell_scenario(cell, rule["duration_s"])
+    sc1, ref = cell_scenario(cell, rule["duration_s"], flight=bool(settings.get("flight", False)))
 
     def at(alpha, mode="verdict"):
         return _cached_run(scale_disturbance(sc1, alpha, ref), rule, mode, settings, stats)

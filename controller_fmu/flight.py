@@ -1,0 +1,58 @@
+"""The flight configuration: the controller's defaults, each value with the rule it comes from.
+
+docs/design.md §13 gives the analysis; the values were chosen on the tuning set
+(``tools/flight_analysis/tuning_set.py``: its own seed and scenarios, never the verification seed)
+after the analysis was written. :data:`PAPER_LAW` switches every flight feature off again: with it
+(and the paper's arm, armature 0) the controller is the paper's law (Jia et al. 2021) plus
+whatever observer gain the caller sets.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ._vendor.arm import FLIGHT_ARMATURE_KGM2
+from .estimate import fusion_corner_rule
+
+__all__ = [
+    "FLIGHT_ARMATURE_KGM2",
+    "JOINT_RATE_LIMIT",
+    "TORQUE_RATING_NM",
+    "ESTIMATE_RATE_LIMIT",
+    "PATH_ACCEL_S",
+    "ANGLE_FILTER_HZ",
+    "PAPER_LAW",
+]
+
+#: joint-rate limit of an SSRMS-class joint, rad/s (4 deg/s; CTL-JNT-001)
+JOINT_RATE_LIMIT = 0.0698
+#: joint torque rating, N.m (CTL-TRQ-001)
+TORQUE_RATING_NM = 2332.0
+#: CTL-SMOOTH-001's bound (1 % of the rating, N.m) and its moving-average window (s)
+_HF_MAX, _HF_WINDOW = 0.01 * TORQUE_RATING_NM, 0.05
+#: rate limit of the applied disturbance estimate, N.m/s: ``R = 8 beta HF_max / W`` with beta = 1/2
+#: (a ramp's corner is ``R W / 8``, half the bound for any friction reversal; docs/design.md §13.4):
+#: 1865.6 N.m/s, above the envelope's steepest disturbance slew (1621 N.m/s)
+ESTIMATE_RATE_LIMIT = 8.0 * 0.5 * _HF_MAX / _HF_WINDOW
+#: acceleration time of the rate-limited path, s. The cycloidal phase's feed-forward torque has no
+#: corner; the time is the tuning set's choice: at 0.5 s the passive joints' acceleration (2 v / t_a)
+#: drove joint 3 to the rate limit within the first second and the joint-rate servo's clamp then put
+#: 360 N.m of high-frequency torque into the command; 2 s keeps every active joint below the limit
+#: there and costs 1.5 s of the 20 s deadline (task 1 settles near 14 s)
+PATH_ACCEL_S = 2.0
+#: the "nominal" hardware profile's sensors (docs/design.md §13.3, §13.5): output-side angle quantum
+#: 0.01 deg (std quantum / sqrt(12)) with 0.003 deg noise, rad; the resolver chain's rate noise, rad/s
+_SIGMA_Q = math.hypot(math.radians(0.01) / math.sqrt(12.0), math.radians(0.003))
+_SIGMA_R = 5.90e-5
+#: corner of the angle fusion, Hz: the steady-state Kalman gain at those noise levels and a 1 ms step
+#: (:func:`controller_fmu.estimate.fusion_corner_rule`): 0.129 Hz
+ANGLE_FILTER_HZ = fusion_corner_rule(_SIGMA_Q, _SIGMA_R, 1e-3)
+#: the parameters that switch the flight features off (the paper's step reference, no joint-rate
+#: limit, the observer's residual applied as it is, the measured angles); armature and observer gain
+#: are the caller's (the arm's and the study's)
+PAPER_LAW = {
+    "reference_profile": "step",
+    "joint_rate_limit": 0.0,
+    "observer_rate_limit": 0.0,
+    "angle_estimate": "measured",
+}
