@@ -101,8 +101,10 @@ def _finish(path, kind, model, ratings, problems, warnings):
     text = mjcf_text(model, name=Path(path).stem)
     checked = mujoco.MjModel.from_xml_string(text)
     problems = list(problems) + model_problems(checked, path)
-    table = arm_table(checked, Path(path).name, ratings) if not problems else None
-    return ArmImport(str(path), kind, checked, text, table, tuple(problems), tuple(warnings))
+    if problems:
+        return _fail(path, kind, problems, warnings)
+    table = arm_table(checked, Path(path).name, ratings)
+    return ArmImport(str(path), kind, checked, text, table, (), tuple(warnings))
 
 
 def _fail(path, kind, problems, warnings):

@@ -410,6 +410,7 @@ def plan_chain(robot, path, end_effector=None):
                 f"{path}: joint '{j.name}' ({j.type}, child '{j.child}') is off the chain from '{base}' to "
                 f"'{end_effector}'; only a serial arm is allowed (remove grippers and second arms, or fix them)."
             )
+    moving = [base] + [j.child for j in hinges]
     # masses and inertias: per link, then per moving body (a link with its fixed-joint links fused in)
     for lk in robot.links.values():
         ev = np.linalg.eigvalsh(lk.inertia)
@@ -420,7 +421,7 @@ def plan_chain(robot, path, end_effector=None):
                 f"{', '.join(f'{e:.6g}' for e in ev)} kg.m^2): {why}; the moments must be > 0 and each at most "
                 "the sum of the other two."
             )
-        elif lk.mass == 0 and np.any(lk.inertia):
+        elif lk.mass == 0 and np.any(lk.inertia) and lk.name not in moving:
             problems.append(f"{path}: link '{lk.name}' has mass 0 but a non-zero inertia; give it a mass > 0.")
         for mesh in lk.meshes:
             if _mesh_unreadable(mesh, path):
@@ -428,12 +429,12 @@ def plan_chain(robot, path, end_effector=None):
                     f"{path}: link '{lk.name}': mesh '{mesh}' is dropped (MuJoCo cannot open it); the physics "
                     "uses the <inertial> only."
                 )
-    if len(hinges) not in SUPPORTED_N:
+    n_moving = sum(j.type != "fixed" for j in chain_joints)
+    if n_moving not in SUPPORTED_N:
         problems.append(
-            f"{path}: the chain from '{base}' to '{end_effector}' has {len(hinges)} hinge joints; "
+            f"{path}: the chain from '{base}' to '{end_effector}' has {n_moving} hinge joints; "
             f"{SUPPORTED_N.start} to {SUPPORTED_N.stop - 1} are supported."
         )
-    moving = [base] + [j.child for j in hinges]
     for body in moving:
         total = _fused_mass(body, robot, kids)
         if not total > 0:
