@@ -166,17 +166,27 @@ class ClopperPearsonTest:
 
     def pass_failures(self) -> int:
         """The largest failure count at n that PASSes (-1 if none)."""
-        k = -1
+        from scipy.stats import beta
+
+        ks = np.arange(self.n)
+        k = int(np.count_nonzero(beta.ppf(self.confidence, ks + 1, self.n - ks) <= self.p_max)) - 1  # monotone in k
+        while k >= 0 and cp_upper(k, self.n, self.confidence) > self.p_max:  # the scalar bound decides
+            k -= 1
         while k + 1 < self.n and cp_upper(k + 1, self.n, self.confidence) <= self.p_max:
             k += 1
         return k
 
     def fail_failures(self) -> int:
         """The smallest failure count at n that FAILs (n + 1 if none)."""
-        k = self.n
-        while k >= 1 and cp_lower(k, self.n, self.confidence) > self.p_max:
+        from scipy.stats import beta
+
+        ks = np.arange(1, self.n + 1)
+        k = 1 + int(np.count_nonzero(beta.ppf(1.0 - self.confidence, ks, self.n - ks + 1) <= self.p_max))
+        while k <= self.n and cp_lower(k, self.n, self.confidence) <= self.p_max:
+            k += 1
+        while k > 1 and cp_lower(k - 1, self.n, self.confidence) > self.p_max:
             k -= 1
-        return k + 1
+        return k
 
 
 def clopper_pearson_test(p_max: float, confidence: float, n: int | None = None) -> ClopperPearsonTest:
