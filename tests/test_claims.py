@@ -18,7 +18,7 @@ ENV = {
     "dist_phase_rad": (0.0, 6.283185307179586),
     "params.n_sub": (1.0, 4.0),
 }
-WHERE = "requirements/fake.toml: requirement FAKE-001"
+WHERE = "fake_claims.toml: requirement FAKE-001"
 GOOD = """
 [claim]
 p_max = 1e-3
