@@ -212,14 +212,36 @@ def _controller_error(sc, where: str, exc: Exception, kw: dict) -> FreeswingInpu
         return _field_error(where, f"params.{name}", msg, name)
     if name in _CONTROLLER_SOURCE:
         return _field_error(where, _CONTROLLER_SOURCE[name], msg, name)
+    if name == "observer_gain":  # the default gain, refused at this step: the step is at fault
+        return _step_error(where, kw)
     # a message about a field at its default: find the [params] entry that fails on its own
     base = {k: v for k, v in kw.items() if k not in params}
+    try:
+        ControllerConfig(**base)
+    except (TypeError, ValueError):
+        return _field_error(where, "params", msg, None)  # (no [params] entry is at fault)
     for key in sorted(params):
         try:
             ControllerConfig(**base, **{key: kw[key]})
         except (TypeError, ValueError):
             return _field_error(where, f"params.{key}", msg, None)
     return _field_error(where, "params", msg, None)
+
+
+def _step_error(where: str, kw: dict) -> FreeswingInputError:
+    """``comm_step_s`` too long for the default observer gain: the longest step it allows
+    (``K_O h <= controller_fmu.observer.GAIN_STEP_MAX``)."""
+    from controller_fmu import ControllerConfig
+    from controller_fmu.observer import GAIN_STEP_MAX
+
+    g = next(f.default for f in dataclasses.fields(ControllerConfig) if f.name == "observer_gain")
+    ko = max(g) if isinstance(g, (tuple, list)) else float(g)
+    h = float(kw["control_step"])
+    return FreeswingInputError(
+        f"{where}: field 'comm_step_s' is {h * 1e3:g} ms: the default observer gain K_O = {ko:.4g} 1/s needs "
+        f"comm_step_s <= {GAIN_STEP_MAX / ko * 1e3:.3g} ms (K_O h <= {GAIN_STEP_MAX:g}); allowed: a shorter step, "
+        f"or params.observer_gain <= {GAIN_STEP_MAX / h:.4g} 1/s"
+    )
 
 
 # ----------------------------------------------------------------------------- plant
