@@ -39,7 +39,7 @@ invalid measurement is a Discard, with one exception:
 
 * a short dropout: a non-finite value on a measured input channel (``q[i]``, ``qd[i]``,
   ``base_quat[k]``, ``base_omega[k]``, ``base_vel[k]``) takes that channel's last valid value, for at
-  most :func:`hold_steps` consecutive steps (:data:`HOLD_MAX_S` = 10 ms worth, at least one step);
+  most :func:`controller_fmu.input_hold.hold_steps` consecutive steps (10 ms worth, at least one);
   the first step of each such dropout logs one Warning naming the channel and the time, and the
   torque is computed from the held value (bounded by ``tau_max`` as always). A longer run of
   non-finite values on a channel, or one in the first sampled step (no valid value to hold), is a
@@ -84,6 +84,7 @@ try:
     from controller_fmu._vendor.slave import INF as _INF
     from controller_fmu._vendor.slave import POSITIVE_MIN as _POS
     from controller_fmu._vendor.slave import all_finite, expand_table
+    from controller_fmu.input_hold import InputHold
 
     # Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs
     # of a process share sys.modules, and the folder the package was first imported from
@@ -104,8 +105,6 @@ __all__ = [
     "variables",
     "model_info",
     "PARAMETER_FIELDS",
-    "HOLD_MAX_S",
-    "hold_steps",
 ]
 
 MODEL_NAME = "SwingFailureController"
@@ -115,20 +114,6 @@ _FAILED = (False, False, False, True, False, True, False)  # the paper's task 1:
 #: start value = the ControllerConfig default of the field of the same name (one source of truth)
 _CFG = object()
 _CONFIG_DEFAULTS = {} if _MISSING else {f.name: f.default for f in dataclasses.fields(ControllerConfig)}
-
-#: s; longest dropout of a measured input the adapter bridges with the channel's last valid value.
-#: 10 ms is a short dropout (a few lost bus cycles of a 1 kHz sensor bus): at the 0.0698 rad/s
-#: joint-rate limit a held angle is off by at most 7e-4 rad (4 quanta of a 0.01 deg sensor), and a
-#: held rate is at most 10 ms stale (the observer's 16 ms time constant 1 / K_O is longer); beyond
-#: that the measurement is lost, not late, and the step is a Discard.
-HOLD_MAX_S = 0.010
-
-
-def hold_steps(control_step: float) -> int:
-    """Consecutive steps a non-finite measured input may be held: ``floor(HOLD_MAX_S / h)``, at
-    least 1 (h = ``control_step``, s; 10 at 1 ms)."""
-    return max(1, int(math.floor(HOLD_MAX_S / control_step + 1e-9)))
-
 
 #: FMI Integer range (int32): P < Q both odd, so P <= 2^31 - 3 and Q >= 3
 _INT_MAX = 2**31 - 1
@@ -824,18 +809,11 @@ class SwingFailureControllerSlave(ModelSlave):
         self._fs_seen = None  # the free_swinging inputs of the last step
         self._task = 1
         self._n_warnings = 0  # controller warnings logged so far
-        # dropout hold: the inputs of the last sampled step (held values included), each input's
-        # count of consecutive non-finite steps, and whether any count is non-zero
-        n_in = self._in_block.stop - self._in_block.start
-        self._last_in = np.zeros(n_in)
-        self._bad_run = np.zeros(n_in, dtype=np.int64)
-        self._holding = False
-        self._n_hold = 1
-        self._in_names = [
+        self._hold = InputHold(  # the dropout hold of the Real inputs (controller_fmu.input_hold)
             r["name"]
             for r in sorted(self._vars, key=lambda r: r["vr"])
             if r["vr"] in range(self._in_block.start, self._in_block.stop)
-        ]
+        )
 
     # ------------------------------------------------------------------ life cycle
     def _table_config(self) -> dict:
@@ -874,9 +852,7 @@ class SwingFailureControllerSlave(ModelSlave):
                 f"model_file has {ctrl.n} joints; this FMU was built for {N_JOINTS} (rebuild the FMU for that model)"
             )
         self._h = cfg.control_step
-        self._n_hold = hold_steps(cfg.control_step)
-        self._bad_run[:] = 0
-        self._holding = False
+        self._hold.reset(cfg.control_step)
         self._gather = ctrl.gather_map(np.arange(self._in_block.start, self._in_block.stop))
         self._omap = ctrl.output_map(J_MAX, observer=True)
         self._target_applied = self._real_target.tolist()
@@ -917,14 +893,16 @@ class SwingFailureControllerSlave(ModelSlave):
         except ControllerError:
             if not self._measured or all_finite(self._real_in):
                 raise  # (no valid value to hold, or not a non-finite input: as before)
-            ok = self._step_held(t)
-            if ok is None:
-                return False
+            held, dropped, reason = self._hold.hold(self._real_in)
+            if held is None:
+                return self._discard(t, f"{reason}; the step was not taken")
+            for i in dropped:
+                self.log(f"doStep at t={t!r} s: {self._hold.warning(i, float(self._real_in[i]))}", Fmi2Status.warning)
+            block = self._real.copy()
+            block[self._in_block] = held
+            ok = ctrl.step_into(t, block, self._gather, out, self._omap)
         else:
-            self._last_in[:] = self._real_in
-            if self._holding:
-                self._bad_run[:] = 0
-                self._holding = False
+            self._hold.accept(self._real_in)
         if not ok:
             self._failed = f"non-finite torque computed at t={t!r} s; the instance is unusable"
             return self._discard(t, self._failed)
@@ -935,37 +913,6 @@ class SwingFailureControllerSlave(ModelSlave):
                 self.log(f"doStep at t={t!r} s: {msg}", Fmi2Status.warning)
             self._n_warnings = len(ctrl.warnings)
         return True
-
-    def _step_held(self, t: float):
-        """The step with every non-finite input replaced by its last valid value (a short dropout,
-        module docstring): the controller's result (True, or False for a non-finite output); None
-        after a Discard (a channel non-finite for more than ``hold_steps`` steps)."""
-        x = self._real_in
-        bad = ~np.isfinite(x)
-        run = self._bad_run
-        run[bad] += 1
-        run[~bad] = 0
-        self._holding = True
-        over = np.flatnonzero(run > self._n_hold)
-        if over.size:
-            names = ", ".join(self._in_names[i] for i in over)
-            return self._discard(
-                t,
-                f"non-finite input {names} for {int(run[over].max())} consecutive steps; a dropout is held for at "
-                f"most {self._n_hold} steps ({self._n_hold * self._h * 1e3:g} ms); the step was not taken",
-            )
-        for i in np.flatnonzero(run == 1):
-            self.log(
-                f"doStep at t={t!r} s: input {self._in_names[i]} is not finite ({x[i]!r}); its last valid value "
-                f"{self._last_in[i]!r} is held (a dropout, for at most {self._n_hold} steps)",
-                Fmi2Status.warning,
-            )
-        block = self._real.copy()
-        held = block[self._in_block]
-        held[bad] = self._last_in[bad]
-        ok = self._model.step_into(t, block, self._gather, self._real_out, self._omap)
-        self._last_in[:] = held
-        return ok
 
     def _set_failed(self, t: float, fs: list) -> bool:
         """Report changed ``free_swinging`` inputs to the controller: its passive set becomes the

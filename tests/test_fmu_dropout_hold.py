@@ -116,6 +116,7 @@ def test_a_dropout_longer_than_the_hold_is_a_discard(built):
     assert len(warns) == 1 and "qd[2]" in warns[0]
     assert err is not None and err.status == 2  # fmi2Discard
     assert "qd[2]" in err.message and f"{N_HOLD + 1} consecutive steps" in err.message
+    assert "non-finite torque" not in err.message  # (the instance is not marked unusable)
 
 
 def test_a_dropout_ended_within_the_hold_resets_its_count(built):

@@ -25,6 +25,7 @@ import functools
 import math
 import re
 from pathlib import Path
+from typing import cast
 
 from .errors import FreeswingInputError
 
@@ -234,8 +235,8 @@ def _step_error(where: str, kw: dict) -> FreeswingInputError:
     from controller_fmu import ControllerConfig
     from controller_fmu.observer import GAIN_STEP_MAX
 
-    g = next(f.default for f in dataclasses.fields(ControllerConfig) if f.name == "observer_gain")
-    ko = max(g) if isinstance(g, (tuple, list)) else float(g)
+    g = {f.name: f.default for f in dataclasses.fields(ControllerConfig)}["observer_gain"]
+    ko = float(max(g)) if isinstance(g, (tuple, list)) else float(cast(float, g))
     h = float(kw["control_step"])
     return FreeswingInputError(
         f"{where}: field 'comm_step_s' is {h * 1e3:g} ms: the default observer gain K_O = {ko:.4g} 1/s needs "
