@@ -19,6 +19,8 @@ no-op are :class:`plant._vendor.adapter.ModelSlave`'s):
   of internal steps, so the FMU declares ``canHandleVariableCommunicationStepSize="false"``: a
   master keeps one communication step, a whole number of ``step_size``; a step within 1e-9
   (relative) of N internal steps takes exactly N (logged at debug level).
+* the Boolean outputs (``failed``, ``meas_valid``) are refreshed after a step only while they can
+  still change (a failure, a detection latency or a dropout interval ahead).
 * get/set FMU state captures the whole state (plant time, step counter, qpos, qvel, last
   applied torque, every variable value), so a master can roll back.
 
@@ -601,6 +603,27 @@ def model_info() -> dict:
     )
 
 
+def _flags_settle_step(cfg) -> int:
+    """An internal step from which the plant's ``failed`` and ``meas_valid`` flags keep their
+    values (an upper bound, a few steps late at most; 0: constant from t = 0).
+
+    ``failed[i]`` turns true at the first step at or after ``failure_time[i]`` plus the first step
+    at or after ``detection_latency`` (each at most ``ceil(t / h) + 1``); ``meas_valid`` follows the
+    dropout interval ``[dropout_start, dropout_end)`` delayed by ``latency_steps``.
+
+    Parameters
+    ----------
+    cfg : plant.PlantConfig
+        The resolved configuration (``FreeFloatingPlant.config``).
+    """
+    h = cfg.step_size
+    ends = [tf + cfg.detection_latency for fs, tf in zip(cfg.free_swinging, cfg.failure_time) if fs]
+    if cfg.dropout_channel:
+        ends.append(cfg.dropout_end + cfg.latency_steps * h)
+    t_end = max(ends, default=0.0)
+    return 0 if t_end <= 0.0 else int(math.ceil(t_end / h)) + 3
+
+
 class FreeFloatingManipulatorSlave(ModelSlave):
     """FMI 2.0 co-simulation slave around :class:`plant.FreeFloatingPlant`."""
 
@@ -620,6 +643,7 @@ class FreeFloatingManipulatorSlave(ModelSlave):
         self._t_tol = 1e-6 * self._step  # s; how far a communication point may be off the plant clock
         rows = self._vars
         self._flag_vrs = tuple(r["vr"] for r in rows if r["causality"] == "output" and r["type"] == "Boolean")
+        self._flags_until = 0  # internal step from which the Boolean outputs keep their values
         # start value of each profile field (scalar, or the tuple of its elements)
         self._start = {
             b: tuple(r["start"] for r in rows if r["base"] == b)
@@ -662,6 +686,7 @@ class FreeFloatingManipulatorSlave(ModelSlave):
         self._step = float(cfg.step_size)
         self._t_tol = 1e-6 * self._step
         self._h_valid = None
+        self._flags_until = _flags_settle_step(plant.config)
         plant.outputs_vector(self._real_out)
         self._copy_flags()
         return plant
@@ -723,12 +748,14 @@ class FreeFloatingManipulatorSlave(ModelSlave):
             )
         # the plant copies the torques at once (no aliasing with the variable array), rejects
         # non-finite ones before it steps, and writes its outputs into the output block
+        k = plant.step_count
         if not plant.step_into(self._real_tau, self._real_tau_ext, hv[1], self._real_out):
             self._failed = (
                 f"non-finite plant state after the step from t={t!r} s (numerical blow-up); the instance is unusable"
             )
             return self._discard(t, self._failed)
-        self._copy_flags()
+        if k < self._flags_until:  # (from that internal step on the flags keep their values)
+            self._copy_flags()
         return True
 
     # ------------------------------------------------------------------ FMU state
