@@ -19,7 +19,16 @@ import numpy as np
 
 from ..errors import FreeswingError, FreeswingInputError
 
-__all__ = ["FmuInstance", "FmiStatusError", "CosimError", "CosimInitError", "resolve_fmus"]
+__all__ = [
+    "FmuInstance",
+    "FmiStatusError",
+    "CosimError",
+    "CosimInitError",
+    "resolve_fmus",
+    "PLANT_MODEL",
+    "PLANT_SENSING",
+    "truth_is_measured",
+]
 
 _STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
@@ -87,6 +96,54 @@ def resolve_fmus(fmu_dir=None) -> tuple:
             raise FreeswingInputError(f"{d}: FMU {name} not found; allowed: a directory written by 'freeswing build'")
         out.append(p)
     return tuple(out)
+
+
+# ----------------------------------------------------------------------------- the plant's truth
+#: modelName of the freeswing plant FMU (the one whose parameters :func:`truth_is_measured` knows)
+PLANT_MODEL = "FreeFloatingManipulator"
+#: the plant FMU's parameters that make a measured output differ from its truth, each with its
+#: "exact" value: every sensing field (quantisation, noise, resolver, rate filter, star tracker,
+#: gyro, latency; 0 = off), the dropout channel ('' = none) and the profile that fills the fields
+#: left at their start values ("ideal" fills none: the arm's defaults, exact sensing)
+PLANT_SENSING = {
+    "encoder_resolution": 0.0,
+    "encoder_noise": 0.0,
+    "rate_resolution": 0.0,
+    "rate_noise": 0.0,
+    "resolver_bits": 0.0,
+    "rate_filter_hz": 0.0,
+    "base_att_noise": 0.0,
+    "gyro_noise": 0.0,
+    "gyro_bias[1]": 0.0,
+    "gyro_bias[2]": 0.0,
+    "gyro_bias[3]": 0.0,
+    "latency_steps": 0.0,
+    "dropout_channel": "",
+    "hardware_profile": "ideal",
+}
+
+
+def truth_is_measured(params: dict, model_description) -> bool:
+    """True when the plant FMU's measured outputs ``q``, ``qd``, ``base_quat``, ``base_omega`` are
+    guaranteed to equal its truth outputs ``q_true`` ... at every step: the FMU is the freeswing
+    plant (:data:`PLANT_MODEL`) and every :data:`PLANT_SENSING` parameter, as the master sets it
+    (``params``) or else at its start value in ``model_description``, has its exact value. False
+    whenever one of them is missing or anything else is set.
+    """
+    if getattr(model_description, "modelName", None) != PLANT_MODEL:
+        return False
+    starts = {v.name: v.start for v in model_description.modelVariables}
+    for name, exact in PLANT_SENSING.items():
+        if name not in starts:
+            return False
+        value = params.get(name, starts[name])
+        try:
+            same = str(value) == exact if isinstance(exact, str) else float(value) == exact
+        except (TypeError, ValueError):
+            return False
+        if not same:
+            return False
+    return True
 
 
 # ----------------------------------------------------------------------------- one instance

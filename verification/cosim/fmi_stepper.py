@@ -70,16 +70,20 @@ STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_size_t, ctypes.c_double, ctypes.c
 #: What :func:`run_steps` calls and reads besides the trace rows.
 #:
 #: ``functions``: 9 ctypes functions in ``PHASES`` order (see :func:`fmi_c_function`);
+#: ``n_plant_out``: plant outputs read per step (the first ``n_plant_out`` columns of a plant row,
+#: the length of the plant-output value-reference array);
 #: ``components``: int64 (2,), the fmi2Component addresses of the plant and the controller;
-#: ``value_refs``: int64 (7,), addresses of the value-reference arrays: plant outputs (a plant row's
-#: length), controller inputs (``inputs.size``), controller outputs (a controller row's length),
-#: ``saturated`` (1), plant tau (``n_tau``, the first ``n_tau`` controller outputs), the plant's
+#: ``value_refs``: int64 (7,), addresses of the value-reference arrays: plant outputs
+#: (``n_plant_out``), controller inputs (``inputs.size``), controller outputs (a controller row's
+#: length), ``saturated`` (1), plant tau (``n_tau``, the first ``n_tau`` controller outputs), the plant's
 #: ``failed`` and the controller's ``free_swinging`` (a flags row's length each); ``n_tau``: number
 #: of torque values passed from the controller to the plant; ``meas_idx``: int64, the columns of a
 #: plant row that are the controller's inputs, in its order; ``inputs``: float64, the
 #: controller-input buffer; ``plant_logs``, ``controller_logs``: int64 (1,), messages logged so far
 #: by each FMU (their instances' ``log_count``, advanced by their log callbacks).
-FmiWiring = namedtuple("FmiWiring", "functions components value_refs n_tau meas_idx inputs plant_logs controller_logs")
+FmiWiring = namedtuple(
+    "FmiWiring", "functions n_plant_out components value_refs n_tau meas_idx inputs plant_logs controller_logs"
+)
 
 
 def fmi_c_function(fmu, name: str):
@@ -132,7 +136,7 @@ def run_steps(wiring, rows, n_steps, h, jacobi, k0, phase0, k1):
     n_tau, meas_idx, inbuf = wiring.n_tau, wiring.meas_idx, wiring.inputs
     p_logs, c_logs = wiring.plant_logs, wiring.controller_logs
     prows, crows, srows, tau0 = rows.plant, rows.controller, rows.saturated, rows.tau0
-    n_pout, n_cout, n_in = prows.shape[1], crows.shape[1], inbuf.size
+    n_pout, n_cout, n_in = wiring.n_plant_out, crows.shape[1], inbuf.size
     p0, c0, s0 = prows.ctypes.data, crows.ctypes.data, srows.ctypes.data
     ps, cs, ss = prows.strides[0], crows.strides[0], srows.strides[0]
     a_in, a_tau0 = inbuf.ctypes.data, tau0.ctypes.data

@@ -45,7 +45,7 @@ import numpy as np
 from ..errors import FreeswingInputError
 from ..fmu.params import controller_parameters, plant_parameters
 from ..scenario import Scenario
-from ..trace import EXCHANGED_CONTROLLER_SIGNALS, PLANT_SIGNALS, Trace, run_meta, signals_from_rows
+from ..trace import EXCHANGED_CONTROLLER_SIGNALS, PLANT_SIGNALS, TRUTH_OF, Trace, run_meta, signals_from_rows
 from .fmi import (
     CosimError,
     CosimInitError,
@@ -56,6 +56,7 @@ from .fmi import (
     _raw_function,
     _stop_reason,
     resolve_fmus,
+    truth_is_measured,
 )
 from .fmi_profiled import run_profiled
 
@@ -146,9 +147,10 @@ def run_cosim(
         P.close()
         raise
     try:
-        P.initialize(plant_parameters(scenario, P.md))
+        p_params = plant_parameters(scenario, P.md)
+        P.initialize(p_params)
         C.initialize(controller_parameters(scenario, C.md))
-        trace = _loop(scenario, P, C, scheme, progress, profile)
+        trace = _loop(scenario, P, C, scheme, progress, profile, truth_is_measured(p_params, P.md))
     finally:
         C.close()
         P.close()
@@ -171,12 +173,25 @@ def _flags_can_change(sc: Scenario) -> bool:
     )
 
 
-def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, profile) -> Trace:
+def _truth_columns(p_off: dict, n_cols: int) -> list:
+    """The truth outputs (``q_true`` ...) when they are the last columns of a plant row and each has
+    the size of its measured output, else [] (then they are read like any output)."""
+    truth = [TRUTH_OF[m] for m in MEASUREMENTS if m in TRUTH_OF]
+    sizes = [p_off[b].stop - p_off[b].start for b in truth]
+    same = all(p_off[b].stop - p_off[b].start == p_off[m].stop - p_off[m].start for m, b in TRUTH_OF.items())
+    if not all(sizes) or not same or min(p_off[b].start for b in truth) != n_cols - sum(sizes):
+        return []
+    return truth
+
+
+def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, profile, exact=False) -> Trace:
     """The stepping loop.
 
     One macro step = 6 FMI exchange calls (7 when the plant's failure flags change) and 2 doSteps
     on precomputed value-reference arrays; every value buffer is a row of the trace arrays
-    themselves. Without ``profile`` the steps run
+    themselves. ``exact`` (:func:`verification.cosim.fmi.truth_is_measured`): the plant's truth
+    outputs equal its measured ones, so they are not read (the last columns of a plant row) and
+    the trace's truth columns are copies of the measured ones. Without ``profile`` the steps run
     in the compiled loop of :mod:`verification.cosim.fmi_stepper`; with it, in the Python loop of
     :mod:`verification.cosim.fmi_profiled` (bare ctypes calls, timed per call class): the same calls
     on the same buffers.
@@ -206,10 +221,12 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
     n_tau = len(p_tau_vr)
     if tau_sl.start != 0 or n_tau != tau_sl.stop:
         raise FreeswingInputError("controller FMU tau does not match the plant FMU tau")
-    p_vr = (ctypes.c_uint * len(p_names))(*[P.vr(x) for x in p_names])
+    truth = _truth_columns(p_off, len(p_names)) if exact else []
+    p_read = p_names[: len(p_names) - sum(p_off[b].stop - p_off[b].start for b in truth)]
+    p_vr = (ctypes.c_uint * len(p_read))(*[P.vr(x) for x in p_read])
     c_vr = (ctypes.c_uint * len(c_names))(*[C.vr(x) for x in c_names])
     sat_vr = (ctypes.c_uint * 1)(C.vr("saturated"))
-    n_pout, n_cout = len(p_vr), len(c_vr)
+    n_pout, n_cout = len(p_names), len(c_vr)  # (a plant row holds every output)
 
     # trace buffers; the FMI calls read and write their rows in place
     prows = np.empty((N + 1, n_pout))
@@ -243,6 +260,9 @@ def _loop(sc: Scenario, P: FmuInstance, C: FmuInstance, scheme: str, progress, p
         status, done = run_profiled(P, C, ports, rows, N, h, jacobi, progress, profile)
     if progress is not None:
         progress(N, N)
+    for meas, b in TRUTH_OF.items():
+        if b in truth:
+            prows[:done, p_off[b]] = prows[:done, p_off[meas]]
     sig = signals_from_rows(
         prows[:done],
         [len(P.names(b)) for b in PLANT_SIGNALS],
@@ -278,6 +298,7 @@ def _run_compiled(P, C, ports: FmiPorts, rows: FmiRows, N, h, jacobi, progress):
     vr_arrays = (ports.plant_outputs, ports.controller_inputs.vr, ports.controller_outputs, ports.saturated)
     wiring = stepper.FmiWiring(
         functions=fns,
+        n_plant_out=len(ports.plant_outputs),
         components=np.array([int(P.c), int(C.c)], dtype=np.int64),
         value_refs=np.array(
             [ctypes.addressof(a) for a in (*vr_arrays, ports.plant_tau, ports.plant_failed, ports.controller_failed)],
