@@ -15,6 +15,12 @@ Prints
   trace bookkeeping) against the plant-only loop (plant.outputs + do_step with a fixed torque),
   as the ratio closed/plant-only and the real-time factor 20 s / wall.
 
+* the estimate chain and the observer on against off (AFTSMC task 1, the flight gain): "on" is
+  :data:`CHAIN_ON` (the observer at its default gain K_O, its applied estimate rate-limited and
+  low-passed, the filtered rate estimate), "off" is :data:`CHAIN_OFF` (``observer_gain = 0``, no
+  chain); µs per ``step_into`` call (the FMU's and the loops' path) and per ``step``, the median of
+  interleaved repetitions, and the ratio on / off. ``--chain`` prints only this.
+
 The closed loop uses ``plant.FreeFloatingPlant`` (a benchmark script may import both packages);
 if the plant package is not importable it falls back to a bare MuJoCo RK4 loop on the same MJCF.
 """
@@ -37,14 +43,55 @@ FS = {1: (False, False, False, True, False, True, False), 2: (False, False, Fals
 H = 1e-3
 
 
-def make_ctrl(mode, task, observer_gain=0.0):
+#: the estimate chain on: the observer at its default gain, rate-limited (N.m/s) and low-passed
+#: (Hz) applied estimate, the filtered rate estimate
+CHAIN_ON = dict(observer_rate_limit=1866.0, observer_filter_hz=10.0, rate_estimate="filtered")
+#: the estimate chain off: no observer, the measured rates
+CHAIN_OFF = dict(observer_gain=0.0)
+
+
+def make_ctrl(mode, task, observer_gain=0.0, **extra):
     fs = FS[task]
     target = Q0 + math.radians(20.0) * np.array(fs)
-    return SwingFailureController(
-        ControllerConfig(
-            mode=mode, task=task, free_swinging=fs, target=tuple(target), control_step=H, observer_gain=observer_gain
-        )
-    )
+    kw = dict(mode=mode, task=task, free_swinging=fs, target=tuple(target), control_step=H, observer_gain=observer_gain)
+    kw.update(extra)
+    return SwingFailureController(ControllerConfig(**kw))
+
+
+def time_chain(states, reps=7):
+    """Median µs per call of ``step_into`` and of ``step``, chain on (:data:`CHAIN_ON`, the default
+    observer gain) and off (:data:`CHAIN_OFF`), AFTSMC task 1; the four timings interleaved in each
+    of ``reps`` repetitions along the same recorded trajectory."""
+    from controller_fmu.observer import FLIGHT_GAIN
+
+    blocks = [np.concatenate(meas) for meas in states]
+    configs = {"on": dict(CHAIN_ON, observer_gain=FLIGHT_GAIN), "off": CHAIN_OFF}
+    out = {(c, path): [] for c in configs for path in ("step_into", "step")}
+    for _ in range(reps):
+        for c, extra in configs.items():
+            ctrl = make_ctrl("AFTSMC", 1, **extra)
+            gather = ctrl.gather_map(np.arange(blocks[0].size))
+            omap = ctrl.output_map()
+            dst = np.empty(omap.size)
+            t0 = time.perf_counter()
+            for k, blk in enumerate(blocks):
+                ctrl.step_into(k * H, blk, gather, dst, omap)
+            out[(c, "step_into")].append(time.perf_counter() - t0)
+            ctrl = make_ctrl("AFTSMC", 1, **extra)
+            t0 = time.perf_counter()
+            for k, meas in enumerate(states):
+                ctrl.step(k * H, *meas)
+            out[(c, "step")].append(time.perf_counter() - t0)
+    return {key: float(np.median(v)) / len(states) * 1e6 for key, v in out.items()}
+
+
+def print_chain(states, reps=7):
+    us = time_chain(states, reps)
+    print(f"\nestimate chain + observer on vs off (AFTSMC task 1, median of {reps} interleaved x {len(states)} calls)")
+    print(f"  on  = default K_O + {CHAIN_ON};  off = {CHAIN_OFF}")
+    for path in ("step_into", "step"):
+        on, off = us[("on", path)], us[("off", path)]
+        print(f"  {path:9s}: on {on:7.2f} us   off {off:7.2f} us   ratio on/off {on / off:5.2f}   (+{on - off:.2f} us)")
 
 
 def record_states(task, n):
@@ -214,8 +261,12 @@ def closed_loop_mujoco(mode, task, duration=20.0):
     return plant_only, closed, float(np.degrees(np.abs(ctrl.outputs()["e"]).max()))
 
 
-def main(n=5000):
+def main(n=5000, chain_only=False):
     load = Path("/proc/loadavg").read_text().split()[0] if Path("/proc/loadavg").exists() else "?"
+    if chain_only:
+        print(f"load average (1 min) at start: {load}")
+        print_chain(record_states(1, n))
+        return
     print(f"load average (1 min) at start: {load}  (wall times inflate when other jobs share the cores)")
     print(f"controller step, best of 3 x {n} calls along a recorded trajectory (1 ms control step)")
     for task in (1, 2):
@@ -234,6 +285,7 @@ def main(n=5000):
         print(
             f"  observer_gain {ko:4.0f} 1/s ({'on' if ko else 'off'}): step {cpu:6.2f} us, step_into {cpu_into:6.2f} us"
         )
+    print_chain(states)
     disp = time_dispatch(states)
     if disp is not None:
         print(
@@ -265,4 +317,5 @@ def main(n=5000):
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 5000)
+    args = [a for a in sys.argv[1:] if a != "--chain"]
+    main(int(args[0]) if args else 5000, chain_only="--chain" in sys.argv[1:])

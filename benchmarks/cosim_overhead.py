@@ -16,6 +16,15 @@ warms up extraction and imports; none of that is timed):
 With ``--repeat R`` each run is repeated R times (interleaved) and the fastest kept: on a
 machine shared with other jobs the wall times vary; CPU seconds vary less and are printed too.
 
+``--profiles``: the plant at ``hardware_profile = "nominal"`` against ``"ideal"``, co-simulated (the
+compiled fmpy master) and in process, as the median of ``--runs`` (5) interleaved runs each; prints
+µs per step of both, their difference and whether it is within :data:`PROFILE_BUDGET_US`.
+
+``--levers DIR``: the speed levers, each as the median of ``--runs`` interleaved co-simulations of
+the ideal-profile scenario: the plant FMU in DIR (built before a change) against the current one
+(the controller FMU the current one in both), and the master's truth reads skipped (the plant's
+hardware model off: the truth equals the measurement) against read (the decision forced off).
+
 The last line is ``realtime_factor=<simulated s per wall s, co-sim> overhead_ratio=<co-sim wall /
 in-process wall>``.
 """
@@ -33,6 +42,82 @@ from verification.cosim.inprocess import build_pair, run_inprocess
 from verification.cosim.master import run_cosim
 from verification.fmu.build import build_fmus
 from verification.fmu.ssp import default_scenario
+
+#: µs per step the "nominal" hardware profile may add over "ideal" (co-simulation and in process)
+PROFILE_BUDGET_US = 5.0
+
+
+def _median_interleaved(runs: int, fns: dict) -> dict:
+    """name -> median wall seconds of ``runs`` rounds, each calling every function once in turn."""
+    walls: dict = {k: [] for k in fns}
+    for _ in range(max(1, runs)):
+        for k, fn in fns.items():
+            w0 = time.perf_counter()
+            fn()
+            walls[k].append(time.perf_counter() - w0)
+    return {k: float(np.median(v)) for k, v in walls.items()}
+
+
+def _profiles(sc, pair, runs: int) -> None:
+    """The nominal-vs-ideal comparison (module docstring)."""
+    nominal = sc.replace(hardware=tuple(sorted(dict(sc.hardware, hardware_profile="nominal").items())))
+    ideal = sc.replace(hardware=tuple(sorted(dict(sc.hardware, hardware_profile="ideal").items())))
+    for s in (nominal, ideal):  # warm-up (the nominal sensing chain's kernels included)
+        run_cosim(s.replace(duration=0.01), fmus=pair)
+        run_inprocess(s.replace(duration=0.01))
+    fns = {
+        ("co-simulated", "ideal"): lambda: run_cosim(ideal, fmus=pair),
+        ("co-simulated", "nominal"): lambda: run_cosim(nominal, fmus=pair),
+        ("in process", "ideal"): lambda: run_inprocess(ideal),
+        ("in process", "nominal"): lambda: run_inprocess(nominal),
+    }
+    med = _median_interleaved(runs, fns)
+    n = sc.n_steps
+    print(f"hardware profile nominal vs ideal, {sc.duration:g} s, median of {runs} interleaved runs each:")
+    for loop in ("co-simulated", "in process"):
+        a, b = med[(loop, "ideal")] / n * 1e6, med[(loop, "nominal")] / n * 1e6
+        verdict = "met" if b - a <= PROFILE_BUDGET_US else "NOT met"
+        print(
+            f"  {loop:13s} ideal {a:7.2f} us/step   nominal {b:7.2f} us/step   difference {b - a:+6.2f} us/step"
+            f"   (goal <= +{PROFILE_BUDGET_US:g}: {verdict})"
+        )
+
+
+def _levers(sc, pair, before_dir, runs: int) -> None:
+    """The speed levers' before/after comparison (module docstring)."""
+    from verification.cosim import master
+    from verification.fmu.build import PLANT_FMU
+
+    old_plant = Path(before_dir) / PLANT_FMU
+    old_pair = (old_plant, pair[1])
+    run_cosim(sc.replace(duration=0.01), fmus=old_pair)  # warm-up (extraction)
+    decide = master.truth_is_measured
+
+    def reading_truth():
+        master.truth_is_measured = lambda params, md: False
+        try:
+            run_cosim(sc, fmus=pair)
+        finally:
+            master.truth_is_measured = decide
+
+    fns = {
+        "plant FMU before": lambda: run_cosim(sc, fmus=old_pair),
+        "plant FMU now": lambda: run_cosim(sc, fmus=pair),
+        "truth read": reading_truth,
+        "truth read skipped": lambda: run_cosim(sc, fmus=pair),
+    }
+    med = _median_interleaved(runs, fns)
+    us = {k: v / sc.n_steps * 1e6 for k, v in med.items()}
+    print(f"speed levers, co-simulated {sc.duration:g} s, median of {runs} interleaved runs each (us/step):")
+    print(
+        f"  Boolean flags copied every step (FMU in {before_dir}) {us['plant FMU before']:7.2f}   only while they "
+        f"can change {us['plant FMU now']:7.2f}   saving {us['plant FMU before'] - us['plant FMU now']:+6.2f}"
+    )
+    print(
+        f"  truth outputs read {us['truth read']:7.2f}   skipped (hardware model off) {us['truth read skipped']:7.2f}"
+        f"   saving {us['truth read'] - us['truth read skipped']:+6.2f}"
+    )
+    print(f"  target: <= 50 us/step (20x real time at 1 ms); now {us['plant FMU now']:.2f}")
 
 
 def _timed(fn):
@@ -67,10 +152,19 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("duration", nargs="?", type=float, default=20.0, help="simulated s (20)")
     ap.add_argument("--repeat", type=int, default=1, help="runs of each, fastest kept (1)")
+    ap.add_argument("--profiles", action="store_true", help="only the nominal-vs-ideal hardware profile comparison")
+    ap.add_argument("--levers", metavar="DIR", help="only the speed levers: the plant FMU in DIR against the current")
+    ap.add_argument("--runs", type=int, default=5, help="interleaved runs of --profiles / --levers (5)")
     a = ap.parse_args(argv)
     sc = default_scenario().replace(duration=float(a.duration))
     fmus = build_fmus()
     pair = (fmus.plant, fmus.controller)
+    if a.profiles or a.levers:
+        if a.profiles:
+            _profiles(sc, pair, a.runs)
+        if a.levers:
+            _levers(sc, pair, a.levers, a.runs)
+        return 0
     run_cosim(sc.replace(duration=0.01), fmus=pair)  # warm-up: extraction, imports
     run_inprocess(sc.replace(duration=0.01))
     steps = sc.n_steps
