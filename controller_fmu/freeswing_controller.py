@@ -23,8 +23,9 @@ Gauss-Seidel master steps the controller first, then the plant; a Jacobi master 
 the plant the previous step's torque, i.e. one communication step of delay.
 
 The life cycle (bad parameters logged with status Error at exitInitializationMode, then every
-``doStep`` a Discard with that reason; non-finite inputs and any numerical trouble a Discard; the
-round-off no-op; nothing raised into pythonfmu) is :class:`controller_fmu._vendor.adapter.ModelSlave`'s.
+``doStep`` a Discard with that reason; non-finite inputs (beyond a short dropout, below) and any
+numerical trouble a Discard; the round-off no-op; nothing raised into pythonfmu) is
+:class:`controller_fmu._vendor.adapter.ModelSlave`'s.
 
 Sampled, so ``canHandleVariableCommunicationStepSize="false"``: every step must equal
 ``control_step`` (to 1e-9 relative, round-off of the master's clock), else it is a Discard.
@@ -34,7 +35,17 @@ rates, ``base_quat`` = (1, 0, 0, 0)). A master that writes zeros into every inpu
 any plant output (fmpy's ``simulate_ssp`` does, at t = start) gives a measurement that no plant
 produces (``|base_quat|`` = 0): until the first valid measurement such an all-zero sample is
 skipped with a warning and the outputs hold their start values (zero torque). After that, an
-invalid measurement is a Discard as always.
+invalid measurement is a Discard, with one exception:
+
+* a short dropout: a non-finite value on a measured input channel (``q[i]``, ``qd[i]``,
+  ``base_quat[k]``, ``base_omega[k]``, ``base_vel[k]``) takes that channel's last valid value, for at
+  most :func:`controller_fmu.input_hold.hold_steps` consecutive steps (10 ms worth, at least one);
+  the first step of each such dropout logs one Warning naming the channel and the time, and the
+  torque is computed from the held value (bounded by ``tau_max`` as always). A longer run of
+  non-finite values on a channel, or one in the first sampled step (no valid value to hold), is a
+  Discard as before. The variable array keeps what the master set (a held value is used, never
+  written back). The hold (the last valid inputs and each channel's count) is adapter state;
+  the FMU declares no get/set FMU state.
 Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system
 sends, e.g. the plant's ``failed[i]``); their values at exitInitializationMode are the initial
 passive set (start: the paper's task 1, joints 4 and 6). A joint whose input turns true joins the
@@ -72,7 +83,8 @@ try:
     from controller_fmu._vendor.arm import DEFAULT_Q0, DEFAULT_Q0_DEG
     from controller_fmu._vendor.slave import INF as _INF
     from controller_fmu._vendor.slave import POSITIVE_MIN as _POS
-    from controller_fmu._vendor.slave import expand_table
+    from controller_fmu._vendor.slave import all_finite, expand_table
+    from controller_fmu.input_hold import InputHold
 
     # Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs
     # of a process share sys.modules, and the folder the package was first imported from
@@ -821,6 +833,11 @@ class SwingFailureControllerSlave(ModelSlave):
         self._fs_seen = None  # the free_swinging inputs of the last step
         self._task = 1
         self._n_warnings = 0  # controller warnings logged so far
+        self._hold = InputHold(  # the dropout hold of the Real inputs (controller_fmu.input_hold)
+            r["name"]
+            for r in sorted(self._vars, key=lambda r: r["vr"])
+            if r["vr"] in range(self._in_block.start, self._in_block.stop)
+        )
 
     # ------------------------------------------------------------------ life cycle
     def _table_config(self) -> dict:
@@ -859,6 +876,7 @@ class SwingFailureControllerSlave(ModelSlave):
                 f"model_file has {ctrl.n} joints; this FMU was built for {N_JOINTS} (rebuild the FMU for that model)"
             )
         self._h = cfg.control_step
+        self._hold.reset(cfg.control_step)
         self._gather = ctrl.gather_map(np.arange(self._in_block.start, self._in_block.stop))
         self._omap = ctrl.output_map(J_MAX, observer=True)
         self._target_applied = self._real_target.tolist()
@@ -894,7 +912,22 @@ class SwingFailureControllerSlave(ModelSlave):
         # a non-finite one before touching any state, and writes tau .. base_torque_hat into
         # the output block
         out = self._real_out
-        if not ctrl.step_into(t, self._real, self._gather, out, self._omap):
+        try:
+            ok = ctrl.step_into(t, self._real, self._gather, out, self._omap)
+        except ControllerError:
+            if not self._measured or all_finite(self._real_in):
+                raise  # (no valid value to hold, or not a non-finite input: as before)
+            held, dropped, reason = self._hold.hold(self._real_in)
+            if held is None:
+                return self._discard(t, f"{reason}; the step was not taken")
+            for i in dropped:
+                self.log(f"doStep at t={t!r} s: {self._hold.warning(i, float(self._real_in[i]))}", Fmi2Status.warning)
+            block = self._real.copy()
+            block[self._in_block] = held
+            ok = ctrl.step_into(t, block, self._gather, out, self._omap)
+        else:
+            self._hold.accept(self._real_in)
+        if not ok:
             self._failed = f"non-finite torque computed at t={t!r} s; the instance is unusable"
             return self._discard(t, self._failed)
         self._other[self._sat_vr] = int(out[self._sat_pos])
