@@ -270,7 +270,7 @@ def cell_scenario(cell: dict, duration: float, *, flight: bool = False):
         mask = np.zeros(base.n, bool)
         mask[list(keep)] = True
         amp[~mask] = 0.0
-    params = {"K_n": headline_k_n(base), "eta": float(eta), "observer_gain": float(cell["observer_gain"])}
+    params: dict = {"K_n": headline_k_n(base), "eta": float(eta), "observer_gain": float(cell["observer_gain"])}
     extra: dict = {}
     if flight:
         extra = dict(
