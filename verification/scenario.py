@@ -240,7 +240,7 @@ class Scenario:
 
     def to_dict(self) -> dict:
         """JSON/TOML-friendly dict in the file's own units (degrees for angles)."""
-        d = {
+        d: dict[str, Any] = {
             "name": self.name,
             "task": self.task,
             "controller": self.controller,
