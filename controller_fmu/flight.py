@@ -30,10 +30,16 @@ JOINT_RATE_LIMIT = 0.0698
 TORQUE_RATING_NM = 2332.0
 #: CTL-SMOOTH-001's bound (1 % of the rating, N.m) and its moving-average window (s)
 _HF_MAX, _HF_WINDOW = 0.01 * TORQUE_RATING_NM, 0.05
-#: rate limit of the applied disturbance estimate, N.m/s: ``R = 8 beta HF_max / W`` with beta = 1/2
-#: (a ramp's corner is ``R W / 8``, half the bound for any friction reversal; docs/design.md §13.4):
-#: 1865.6 N.m/s, above the envelope's steepest disturbance slew (1621 N.m/s)
-ESTIMATE_RATE_LIMIT = 8.0 * 0.5 * _HF_MAX / _HF_WINDOW
+#: rate limit of the applied disturbance estimate, N.m/s: ``R = 4 beta HF_max / W`` with beta = 1/2.
+#: Any signal whose slope is within R stays within ``R W / 4`` of its centred W-average (the mean of
+#: ``|t - s|`` over the window), so the applied estimate alone takes at most half of CTL-SMOOTH-001's
+#: bound whatever the residual does (noise, model error, a friction reversal): 932.8 N.m/s. The ramp
+#: corner's ``R W / 8`` (docs/design.md §13.4, which gave 1866 N.m/s) bounds one reversal, not a
+#: residual that keeps the estimate slewing both ways: on the tuning set 1866 N.m/s held the estimate
+#: at its slew limit and the command at 24-26 N.m of high-frequency torque with ideal sensors. The
+#: price: the estimate lags a disturbance slewing faster than R (the envelope's steepest, 248 N.m at
+#: 1 Hz on joint 4 in task 2, slews at 1558 N.m/s); the sliding law absorbs the rest
+ESTIMATE_RATE_LIMIT = 4.0 * 0.5 * _HF_MAX / _HF_WINDOW
 #: acceleration time of the rate-limited path, s. The cycloidal phase's feed-forward torque has no
 #: corner; the time is the tuning set's choice: at 0.5 s the passive joints' acceleration (2 v / t_a)
 #: drove joint 3 to the rate limit within the first second and the joint-rate servo's clamp then put

@@ -63,7 +63,7 @@ def plan_runs(samples: int, profile: str, params: dict, duration: float, arm: st
             d = point_to_scenario_dict(conv.plan, task, "AFTSMC", point, name=f"{kind}-{j}-t{task}", seed=seed)
             d["duration_s"] = duration
             d["arm"] = {"preset": arm}
-            d["hardware"] = {"hardware_profile": profile, "noise_seed": int(seed) % 2**31}
+            d.setdefault("hardware", {}).update(hardware_profile=profile, noise_seed=int(seed) % 2**31)
             d.setdefault("params", {}).update(params)
             runs.append((kind, j, task, d))
     return runs

@@ -58,6 +58,7 @@ from pathlib import Path
 from ..errors import FreeswingInputError
 from ..scenario import CONTROLLERS, TASK_NAMES, scenario_from_dict
 from .checks import CHECKS
+from .hardware_dims import HARDWARE_DIMS, hardware_fields
 from .monitors import Criterion, CriterionError, compile_criterion
 
 __all__ = [
@@ -107,6 +108,7 @@ ENVELOPE_DIMS = {
     "failure_time_s": (None, "failure_time_s", "s"),
     "dist_accel_radps2": ("disturbance", "amplitude_Nm", "rad/s^2"),
     "dist_bias_accel_radps2": ("disturbance", "bias_Nm", "rad/s^2"),
+    **{k: ("hardware", k, unit) for k, unit in HARDWARE_DIMS.items()},
 }
 #: effective joint inertias I_eff,i = 1/[M^-1]_ii of joints 1..7, kg.m^2: the study's truth model at
 #: q0 = (0, 30, 30, -60, 30, 30, 0) deg with every other DOF free (verification/study/delta.py; the
@@ -358,9 +360,13 @@ def point_to_scenario_dict(
     params = dict(plan.params)
     params.update(plan.task_params.get(task, {}))
     profiled = {}
+    hw = {}
     for dim, value in sorted(point.items()):
         if dim.startswith("params."):
             params[dim[len("params.") :]] = float(value)
+            continue
+        if dim in HARDWARE_DIMS:
+            hw[dim] = float(value)
             continue
         table, key, _ = ENVELOPE_DIMS[dim]
         if dim in PROFILE_DIMS:
@@ -388,6 +394,11 @@ def point_to_scenario_dict(
                 f"{len(I_EFF_KGM2)} (one per joint, the a x I_eff profile is added to them)"
             )
         dist[key] = [u + accel * i for u, i in zip(uniform, I_EFF_KGM2)]
+    if hw:
+        d.setdefault("hardware", {}).update(hardware_fields(hw, float(d.get("plant_step_s", 1e-3))))
+    if "hardware" in d and "noise_seed" not in d["hardware"]:
+        # each run its own noise realisation, from the run's seed (the plant's seeds are 31-bit)
+        d["hardware"]["noise_seed"] = int(seed) % 2**31
     if variant:
         if "controller" in variant:
             d["controller"] = variant["controller"]
