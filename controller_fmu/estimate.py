@@ -42,7 +42,7 @@ def fusion_gain(f_hz: float, h: float) -> float:
 def fusion_corner_rule(sigma_q: float, sigma_r: float, h: float) -> float:
     """Corner (Hz) of the angle fusion from the noise levels: the steady-state Kalman gain.
 
-    The model ``q_k = q_{k-1} + h qd_k + w`` (the rate's error integrated over one step,
+    The model ``q_k = q_{k-1} + h (qd_{k-1} + qd_k) / 2 + w`` (the rate error integrated over a step,
     ``std(w) = h sigma_r``) observed through ``q_meas = q + v`` (``std(v) = sigma_q``: the output
     sensor's quantum / sqrt(12) and its noise, combined) has the steady-state gain
     ``L = (-lam + sqrt(lam^2 + 4 lam)) / 2`` with ``lam = (h sigma_r / sigma_q)^2``; the corner is
@@ -64,19 +64,23 @@ def fusion_corner_rule(sigma_q: float, sigma_r: float, h: float) -> float:
 
 class AngleFusion:
     """Numpy reference of the kernel's angle fusion: the measured angles (n,) fused with the
-    integrated rates, ``q_hat = q_pred + L (q_meas - q_pred)``, ``q_pred = q_hat_prev + h qd``."""
+    integrated rates, ``q_hat = q_pred + L (q_meas - q_pred)``, ``q_pred = q_hat_prev + h (qd_prev +
+    qd) / 2``."""
 
     def __init__(self, f_hz: float, h: float):
         self.gain, self.h = fusion_gain(f_hz, h), h
         self.y = None
+        self.qd_prev = None
 
     def __call__(self, q, qd):
         q = np.asarray(q, dtype=float)
+        qd = np.asarray(qd, dtype=float)
         if self.y is None:
             self.y = q.copy()
         else:
-            pred = self.y + self.h * np.asarray(qd, dtype=float)
+            pred = self.y + 0.5 * self.h * (self.qd_prev + qd)
             self.y = pred + self.gain * (q - pred)
+        self.qd_prev = qd.copy()
         return self.y.copy()
 
 

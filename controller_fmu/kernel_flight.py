@@ -93,8 +93,9 @@ def rate_filter(first, advance, meas, qpos, qvel, ip, fp, st):
       ``st[rate_offset:]``, ``y = qd`` at the first step). Its lag at low frequency is
       ``b_r h / (1 - b_r)`` (2.71 ms at f_r = 50 Hz, h = 1 ms).
     * Angles (``L = fp[F_LQ] > 0``): the measured angle is fused with the integrated rate, the
-      steady-state Kalman filter of ``q_k = q_{k-1} + h qd_k`` observed through ``q_meas``:
-      ``q_pred = q_hat_prev + h qd``, ``q_hat = q_pred + L (q_meas - q_pred)`` (``q_hat`` in
+      steady-state Kalman filter of ``q_k = q_{k-1} + h (qd_{k-1} + qd_k) / 2`` (the trapezoid: no
+      lag of order h q_dd / L) observed through ``q_meas``: ``q_pred = q_hat_prev + h (qd_prev +
+      qd) / 2``, ``q_hat = q_pred + L (q_meas - q_pred)`` (``q_hat`` and ``qd_prev`` in
       ``st[angle_offset:]``, ``q_hat = q_meas`` at the first step). Its corner is ``L / (2 pi h)`` Hz;
       below it the angle is the measurement's, above it the integrated rate's (a motor-side
       resolver's differenced rate integrates to its own angle, so the fused angle keeps the
@@ -117,16 +118,18 @@ def rate_filter(first, advance, meas, qpos, qvel, ip, fp, st):
             meas[i_qd + i] = y
             qvel[6 + i] = y
     if lq > 0.0:
-        oq = o + n  # angle_offset(nv, m, na)
+        oq = o + n  # angle_offset(nv, m, na): q_hat (n), then the rate of the last step (n)
         h = fp[F_H]
         for i in range(n):
             x = meas[4 + i]
+            r = meas[i_qd + i]
             if first:
                 y = x
             else:
-                pred = st[oq + i] + h * meas[i_qd + i]
+                pred = st[oq + i] + 0.5 * h * (st[oq + n + i] + r)
                 y = pred + lq * (x - pred)
             if advance:
                 st[oq + i] = y
+                st[oq + n + i] = r
             meas[4 + i] = y
             qpos[7 + i] = y

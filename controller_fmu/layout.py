@@ -162,10 +162,11 @@ def rate_offset(nv: int, m: int, n_a: int) -> int:
 
 
 def angle_offset(nv: int, m: int, n_a: int) -> int:
-    """Start of the angle fusion's memory in ``st``: the fused joint angles (nv - 6)."""
+    """Start of the angle fusion's memory in ``st``: the fused joint angles (nv - 6), then the joint
+    rates of the last step (nv - 6)."""
     return rate_offset(nv, m, n_a) + nv - 6
 
 
 def state_size(nv: int, m: int, n_a: int) -> int:
     """Length of ``st``."""
-    return angle_offset(nv, m, n_a) + nv - 6
+    return angle_offset(nv, m, n_a) + 2 * (nv - 6)

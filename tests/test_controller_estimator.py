@@ -15,7 +15,14 @@ import pytest
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
-from controller_fmu.estimate import AppliedEstimate, RateFilter, filter_coefficient
+from controller_fmu.estimate import (
+    AngleFusion,
+    AppliedEstimate,
+    RateFilter,
+    filter_coefficient,
+    fusion_corner_rule,
+    fusion_gain,
+)
 from controller_fmu.flight import PAPER_LAW
 from controller_fmu.gains import joint_row_norms, observer_gain_rule
 from controller_fmu.nominal import DEFAULT_MODEL, NominalModel
@@ -294,3 +301,62 @@ def test_compiled_loop_is_the_python_loop_with_the_estimator_on():
     for name in a.signals:
         np.testing.assert_array_equal(a.signals[name], b.signals[name], err_msg=name)
     assert np.abs(a.signals["tau_dist_hat"]).max() > 1.0
+
+
+# ------------------------------------------------------------------ angle fusion
+def _fuse_kernel(f_hz, q_meas, qd_meas):
+    n = q_meas.shape[1]
+    ip = np.zeros(K.I_HDR, dtype=np.int64)
+    ip[K.I_N], ip[K.I_NV], ip[K.I_NA], ip[K.I_M] = n, n + 6, 1, 1
+    fp = np.zeros(K.N_F + 1)
+    fp[K.F_H], fp[K.F_LQ] = H, fusion_gain(f_hz, H)
+    st = np.zeros(K.state_size(n + 6, 1, 1))
+    out = []
+    for k in range(q_meas.shape[0]):
+        meas = np.zeros(4 + n + 6 + n)
+        meas[4 : 4 + n], meas[4 + n + 6 :] = q_meas[k], qd_meas[k]
+        qpos, qvel = np.zeros(7 + n), np.zeros(6 + n)
+        K.rate_filter(k == 0, True, meas, qpos, qvel, ip, fp, st)
+        assert np.array_equal(qpos[7:], meas[4 : 4 + n])  # the nominal model sees the fused angle
+        out.append(meas[4 : 4 + n].copy())
+    return np.array(out)
+
+
+def test_angle_fusion_kernel_equals_the_numpy_reference_and_removes_the_quantum():
+    rng = np.random.default_rng(5)
+    t = np.arange(4000) * H
+    q_true = np.c_[0.3 * np.sin(0.5 * t), 0.05 * t]  # rad
+    qd_true = np.c_[0.15 * np.cos(0.5 * t), np.full_like(t, 0.05)]
+    quantum = math.radians(0.01)
+    q_meas = np.round((q_true + rng.normal(0, math.radians(0.003), q_true.shape)) / quantum) * quantum
+    qd_meas = qd_true + rng.normal(0, 5.9e-5, qd_true.shape)
+    f = 0.129
+    fused = _fuse_kernel(f, q_meas, qd_meas)
+    ref = AngleFusion(f, H)
+    expect = np.array([ref(q_meas[k], qd_meas[k]) for k in range(len(t))])
+    np.testing.assert_allclose(fused, expect, rtol=0, atol=1e-15)
+    settled = t > 2.0
+    err_meas = np.abs(q_meas - q_true)[settled].std()
+    err_fused = np.abs(fused - q_true)[settled].std()
+    assert err_fused < 0.25 * err_meas  # the 0.01 deg quantum (std 5e-5 rad) is filtered out
+
+
+def test_fusion_corner_rule_is_the_steady_state_kalman_gain():
+    sq, sr = 7.27e-5, 5.9e-5
+    # the scalar Riccati recursion of x_k = x_(k-1) + w (std h sr), z = x + v (std sq), iterated
+    p = sq**2
+    for _ in range(200000):
+        pm = p + (H * sr) ** 2
+        gain = pm / (pm + sq**2)
+        p = (1 - gain) * pm
+    f = fusion_corner_rule(sq, sr, H)
+    assert fusion_gain(f, H) == pytest.approx(gain, rel=1e-6)
+    assert f == pytest.approx(0.129, abs=5e-4)  # the flight default at the "nominal" sensors
+
+
+def test_angle_fusion_changes_the_law_only_when_on():
+    _, _, tau_a, _ = _closed_loop(_ctrl(), 200)
+    _, _, tau_b, _ = _closed_loop(_ctrl(angle_estimate="measured", angle_filter_hz=3.0), 200)
+    _, _, tau_c, _ = _closed_loop(_ctrl(angle_estimate="fused", angle_filter_hz=0.2), 200)
+    assert np.array_equal(tau_a, tau_b)
+    assert 0.0 < np.abs(tau_a - tau_c).max()

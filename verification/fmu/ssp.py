@@ -37,7 +37,7 @@ from xml.dom import minidom
 from controller_fmu.observer import FLIGHT_GAIN
 
 from ..atomic import atomic_path
-from ..scenario import BUNDLED_SCENARIO_DIR, Scenario, load_scenario
+from ..scenario import ARM_PRESETS, BUNDLED_SCENARIO_DIR, Scenario, load_scenario
 from .model_description import UNITS
 from .params import controller_parameters, plant_parameters
 from .ssd import NAMESPACES, SSD_NAME
@@ -78,7 +78,11 @@ _FLIGHT_PARAMS = (("eta", 0.3), ("observer_gain", FLIGHT_GAIN))
 
 
 def default_scenario() -> Scenario:
-    """The SSP's case: the paper's task 1 flown with the flight configuration.
+    """The SSP's case: the paper's task 1 flown with the flight configuration on the flight arm.
+
+    The plant carries the flight arm's drives (``[arm] preset = "flight"``: armature and gear ratio
+    of every joint) and the "nominal" hardware profile; the controller is at its defaults (the
+    flight configuration, :mod:`controller_fmu.flight`) with the scenario's own parameters.
 
     The study's task-1 scenario file (``verification/study/scenarios/study_task1*.toml``) when it
     exists, with ``controller = "AFTSMC"``, eta = 0.3 and the observer at its flight gain (if the
@@ -93,20 +97,29 @@ def default_scenario() -> Scenario:
             if sc.task == 1:
                 if sc.controller != "AFTSMC":
                     sc = sc.replace(controller="AFTSMC", params=dict(_FLIGHT_PARAMS))
-                return sc.replace(name=f"{sc.name}-aftsmc" if "aftsmc" not in sc.name.lower() else sc.name)
-    return Scenario(
-        task=1,
-        controller="AFTSMC",
-        name="task1-aftsmc",
-        duration=30.0,
-        failed_joints=(4, 6),
-        target=(math.radians(-40.0), math.radians(50.0)),
-        link_mass_pct=20.0,
-        link_inertia_pct=20.0,
-        dist_amplitude=5.0,
-        dist_frequency=0.2,
-        params=_FLIGHT_PARAMS,
+                sc = sc.replace(name=f"{sc.name}-aftsmc" if "aftsmc" not in sc.name.lower() else sc.name)
+                return _on_flight_hardware(sc)
+    return _on_flight_hardware(
+        Scenario(
+            task=1,
+            controller="AFTSMC",
+            name="task1-aftsmc",
+            duration=30.0,
+            failed_joints=(4, 6),
+            target=(math.radians(-40.0), math.radians(50.0)),
+            link_mass_pct=20.0,
+            link_inertia_pct=20.0,
+            dist_amplitude=5.0,
+            dist_frequency=0.2,
+            params=_FLIGHT_PARAMS,
+        )
     )
+
+
+def _on_flight_hardware(sc: Scenario) -> Scenario:
+    """The scenario on the flight arm with the plant at the "nominal" hardware profile."""
+    armature, gear_ratio = ARM_PRESETS["flight"]
+    return sc.replace(armature=armature, gear_ratio=gear_ratio, hardware=(("hardware_profile", "nominal"),))
 
 
 def scenario_source(scenario: Scenario) -> bytes:
