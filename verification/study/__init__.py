@@ -4,7 +4,7 @@
 criteria (:mod:`.plan`), per-run metrics (:mod:`.metrics`), the lumped effect delta and the
 design analysis (:mod:`.delta`), the paper's claims (:mod:`.claims`), compare.md
 (:mod:`.markdown`) and its data-chosen findings (:mod:`.findings`, worded by
-:mod:`.finding_text`), the figures (:mod:`.figures`);
+:mod:`.finding_text`), the figures (:mod:`.figures`), the profile table's runs (:mod:`.profile_table`);
 the robustness map of ``freeswing compare --map`` (:mod:`.robustness_map`), its file
 (:mod:`.map_file`: what the harness's map verdicts read) and its figures (:mod:`.map_figures`);
 the study scenarios are in ``scenarios/``. Nothing is imported until used.
@@ -31,6 +31,14 @@ __all__ = [
     "study_scenario",
     "headline_k_n",
     "plan_jobs",
+    "ProfileSpec",
+    "PROFILE_RUNS",
+    "PROFILE_RUN_FIELDS",
+    "PROFILE_QUICK",
+    "PROFILE_ETA",
+    "profile_jobs",
+    "profile_scenario",
+    "profile_section",
     "run_metrics",
     "reaching_and_sliding",
     "lumped_delta",
@@ -70,8 +78,16 @@ _WHERE = {
             "study_scenario",
             "headline_k_n",
             "plan_jobs",
+            "ProfileSpec",
+            "PROFILE_RUNS",
+            "PROFILE_RUN_FIELDS",
+            "PROFILE_QUICK",
+            "PROFILE_ETA",
+            "profile_jobs",
+            "profile_scenario",
         )
     },
+    "profile_section": "markdown",
     "DELTA_EARLY_S": "delta",
     "lumped_delta": "delta",
     "design_analysis": "delta",

@@ -60,7 +60,8 @@ from .delta import _delta_summary, _disturbance, design_analysis, lumped_delta
 from .map_file import MAP_FIGURES, load_map
 from .markdown import _headline_claims, markdown_report
 from .metrics import run_metrics
-from .plan import FIG_DT, SLIDE_EPS, headline_k_n, plan_jobs, study_scenario
+from .plan import FIG_DT, SLIDE_EPS, ProfileSpec, headline_k_n, plan_jobs, profile_jobs, study_scenario
+from .profile_table import execute_profile, split_runs
 
 __all__ = ["run_study", "prepare_out", "cli_main", "map_cli_main", "write_markdown", "rewrite_markdown"]
 
@@ -111,6 +112,8 @@ def _execute(job) -> dict:
         "K_n": float(K_n),
         "dist_scale": float(dist_scale),
         "headline": bool(headline),
+        "part": "study",
+        "hardware_profile": _profile_of(sc),
     }
     res.update(run_metrics(trace, b=b, duration=sc.duration))
     sig = np.asarray(rec.sigma, dtype=float)[: len(trace.t)]
@@ -145,6 +148,16 @@ def _execute(job) -> dict:
     res["scenario"] = sc.to_dict()
     small = _decimate(trace, stride)
     return {"run": res, "trace": small, "delta_series": dl}
+
+
+def _profile_of(sc: Scenario) -> str:
+    """The scenario's hardware profile (``"ideal"`` when its ``[hardware]`` table names none)."""
+    return str(dict(sc.hardware).get("hardware_profile", "ideal"))
+
+
+def _execute_any(job) -> dict:
+    """Worker: a study job or a profile-table job (:func:`.profile_table.execute_profile`)."""
+    return execute_profile(job) if isinstance(job[0], ProfileSpec) else _execute(job)
 
 
 def _nominal_model(sc: Scenario):
@@ -299,6 +312,7 @@ def run_study(
     keys=None,
     progress=None,
     figures: bool = True,
+    profiles: bool = True,
 ) -> dict:
     """Run the study and write compare.json, compare.md and the figures into ``out``.
 
@@ -319,11 +333,16 @@ def run_study(
         Called with one line per finished run.
     figures : bool
         Draw the PNG figures (tests of the numbers alone may skip them).
+    profiles : bool
+        Also run the profile table (:func:`~verification.study.plan.profile_jobs`: the flight
+        configuration and the paper's law on the flight arm under each hardware profile; ``--quick``:
+        task 1, "ideal" and "nominal"); ``keys`` selects among its runs too.
 
     Returns
     -------
     dict
-        ``runs`` (the JSON list), ``json``, ``markdown``, ``figures`` (paths).
+        ``runs`` (the study's rows), ``profile_runs`` (the profile table's rows; compare.json holds
+        both lists, in that order), ``json``, ``markdown``, ``figures`` (paths).
 
     Raises
     ------
@@ -332,14 +351,16 @@ def run_study(
     """
     out = prepare_out(out)
     jobs = plan_jobs(quick, duration=duration, keys=keys)
+    pjobs = profile_jobs(quick, duration=duration, keys=keys) if profiles else []
     workers = workers or min(2, os.cpu_count() or 1)
-    done: list = [None] * len(jobs)
+    done: list = [None] * (len(jobs) + len(pjobs))
     with make_executor(workers) as ex:
-        for i, res in ex.map_unordered(_execute, jobs):
+        for i, res in ex.map_unordered(_execute_any, jobs + pjobs):
             done[i] = res
             if progress:
                 progress(_line(res["run"]))
-    results = list(done)
+    results = list(done[: len(jobs)])
+    prof_runs = [r["run"] for r in done[len(jobs) :]]
     runs = [r["run"] for r in results]
     headline = {t: headline_k_n(study_scenario(t)) for t in (1, 2)}
     design = {}
@@ -347,19 +368,36 @@ def run_study(
         if any(r["task"] == t for r in runs):
             design[t] = design_analysis(study_scenario(t))
     jpath = out / "compare.json"
-    jpath.write_text(json.dumps(runs, indent=1, default=_json_default, allow_nan=False))
+    jpath.write_text(json.dumps(runs + prof_runs, indent=1, default=_json_default, allow_nan=False))
     figs = _make_figures(results, out, headline) if figures else []
-    mpath = write_markdown(out, runs, design=design, quick=quick, headline=headline, figures=figs)
-    return {"runs": runs, "json": jpath, "markdown": mpath, "figures": [out / f for f in figs], "design": design}
+    mpath = write_markdown(
+        out, runs, design=design, quick=quick, headline=headline, figures=figs, profile_runs=prof_runs
+    )
+    return {
+        "runs": runs,
+        "profile_runs": prof_runs,
+        "json": jpath,
+        "markdown": mpath,
+        "figures": [out / f for f in figs],
+        "design": design,
+    }
 
 
-def write_markdown(out, runs, *, design, quick, headline, figures) -> Path:
-    """compare.md in ``out``, with the robustness map's section and figures when map.json is there."""
+def write_markdown(out, runs, *, design, quick, headline, figures, profile_runs=()) -> Path:
+    """compare.md in ``out``, with the profile table when ``profile_runs`` has rows, and the robustness
+    map's section and figures when map.json is there."""
     out = Path(out)
     doc = load_map(out)
     mfigs = [f for f in MAP_FIGURES if (out / f).is_file()] if doc else []
     md = markdown_report(
-        runs, design=design, quick=quick, headline=headline, figures=figures, map_doc=doc, map_figures=mfigs
+        runs,
+        design=design,
+        quick=quick,
+        headline=headline,
+        figures=figures,
+        map_doc=doc,
+        map_figures=mfigs,
+        profile_runs=list(profile_runs),
     )
     mpath = out / "compare.md"
     mpath.write_text(md)
@@ -370,7 +408,7 @@ def rewrite_markdown(out) -> Path | None:
     """compare.md again from an existing compare.json in ``out`` (after a map ran there); None without one."""
     out = Path(out)
     try:
-        runs = json.loads((out / "compare.json").read_text(encoding="utf-8"))
+        runs, prof_runs = split_runs(json.loads((out / "compare.json").read_text(encoding="utf-8")))
     except (OSError, ValueError):
         return None
     tasks = sorted({r["task"] for r in runs})
@@ -378,7 +416,9 @@ def rewrite_markdown(out) -> Path | None:
     design = {t: design_analysis(study_scenario(t)) for t in tasks}
     quick = not any(not r["headline"] for r in runs)
     figs = sorted(p.name for p in out.glob("*.png") if p.name not in MAP_FIGURES)
-    return write_markdown(out, runs, design=design, quick=quick, headline=headline, figures=figs)
+    return write_markdown(
+        out, runs, design=design, quick=quick, headline=headline, figures=figs, profile_runs=prof_runs
+    )
 
 
 def _line(r: dict) -> str:
@@ -401,9 +441,10 @@ def cli_main(args) -> int:
         return map_cli_main(args)
     out = prepare_out(getattr(args, "out", "out/compare"))
     quick = bool(getattr(args, "quick", False))
-    n = len(plan_jobs(quick))
+    n, n_p = len(plan_jobs(quick)), len(profile_jobs(quick))
     print(
         f"freeswing compare: {n} runs ({'quick, headline K_n only' if quick else 'with the K_n sweep'}) "
+        f"+ {n_p} of the profile table{' (quick: task 1, ideal and nominal)' if quick else ''} "
         f"on {min(2, os.cpu_count() or 1)} processes -> {out}",
         flush=True,
     )

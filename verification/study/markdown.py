@@ -13,13 +13,28 @@ from .plan import (
     BASELINE_RUNS,
     CONV_TOL_DEG,
     DEADLINE_S,
+    DIST_EST_FROM_S,
     DIST_SCALE_RUNS,
     DIVERGED_ERR_DEG,
     PAPER_RUNS,
+    PROFILE_CONFIGURATIONS,
+    PROFILE_ETA,
+    PROFILE_NAMES,
+    PROFILE_NOISE_SEED,
     SLIDE_EPS,
 )
 
-__all__ = ["markdown_report", "map_section"]
+__all__ = ["markdown_report", "map_section", "profile_section", "PROFILE_COLUMNS"]
+
+#: the profile table's columns after the row's identity (task, controller, profile)
+PROFILE_COLUMNS = (
+    "converged",
+    "final err (°)",
+    "settle time (s)",
+    "peak \\|τ\\| (N·m)",
+    "max active-joint rate (rad/s)",
+    f"max \\|τ_dist − τ̂_dist\\| after {DIST_EST_FROM_S:g} s (N·m)",
+)
 
 
 # --------------------------------------------------------------------------- markdown
@@ -36,7 +51,15 @@ def _holds(h):
 
 
 def markdown_report(
-    runs, *, design: dict, quick: bool, headline: dict, figures: list, map_doc=None, map_figures=()
+    runs,
+    *,
+    design: dict,
+    quick: bool,
+    headline: dict,
+    figures: list,
+    map_doc=None,
+    map_figures=(),
+    profile_runs=(),
 ) -> str:
     """compare.md: the study against the paper, claims, K_n sweep, bound analysis, times.
 
@@ -56,6 +79,8 @@ def markdown_report(
         The robustness map (map.json's content) when one ran in the same folder: section 9.
     map_figures : sequence of str
         The map's figure file names.
+    profile_runs : sequence of dict
+        The profile table's runs of compare.json (``part`` = ``"profiles"``): section 7c.
     """
     obs_runs = [r for r in runs if r.get("observer_gain", 0.0)]
     runs = [r for r in runs if not r.get("observer_gain", 0.0)]  # the paper's law (the reproduction)
@@ -384,6 +409,8 @@ def markdown_report(
 
     if obs_runs:
         L += observer_section(obs_runs, headline)
+    if profile_runs:
+        L += profile_section(profile_runs, quick=quick)
 
     # ---- figures
     w("## 8. Figures\n")
@@ -481,6 +508,46 @@ def observer_section(obs_runs, headline) -> list:
         + (f"{', '.join(failed)} do not." if failed else "none fails.")
         + "\n"
     )
+    return L
+
+
+def profile_section(prof_runs, *, quick: bool) -> list:
+    """Section 7c of compare.md: the flight configuration and the paper's law on the flight arm under
+    each hardware profile, tasks 1 and 2 (lines)."""
+    tol = f"{CONV_TOL_DEG:g}°"
+    L = [
+        "## 7c. Beyond the paper: the flight configuration and the paper's law under each hardware profile\n",
+        f"Both controllers are AFTSMC at η = {PROFILE_ETA:g} on the study's scenario of each task (its uncertainty "
+        'and disturbance) on the **flight arm** (`[arm] preset = "flight"`: reflected rotor inertia and gear '
+        "ratio in the truth and in the controller's nominal model), with the plant at the named hardware "
+        f"profile (`[hardware] hardware_profile`, noise seed {PROFILE_NOISE_SEED}). *Flight configuration*: the "
+        "controller's defaults (observer on, rate-limited path, joint-rate servo, state estimate). *Paper's law*: "
+        "`PAPER_LAW` (step reference, no rate limit, the observer's residual as it is, the measured angles) and "
+        "observer gain 0. **The paper's law runs on the same plant as the flight configuration** (the flight arm "
+        "and the same profile), not on the paper's arm, so that each row pair differs only in the law. Angles "
+        "and rates are the plant's truth; torques are the commanded ones. *Converged*: within "
+        f"{tol} from some time ≤ {DEADLINE_S:g} s to the end (task 2: and the base attitude within "
+        f"{BASE_BOUND_DEG:g}°, i.e. *completes*). Active-joint rate: max over the active joints and the run (before "
+        "a divergence). τ_dist − τ̂_dist: the plant's disturbance truth (everything but the commanded torque: "
+        "disturbance, friction, ripple, torque-loop lag) minus the observer's estimate, max over the active joints "
+        f"from {DIST_EST_FROM_S:g} s on; with the observer off (the paper's law) τ̂_dist = 0 and the column is the "
+        "disturbance itself.\n",
+    ]
+    if quick:
+        L.append('`--quick`: task 1 under the "ideal" and "nominal" profiles only.\n')
+    L.append("| task | controller | hardware profile | " + " | ".join(PROFILE_COLUMNS) + " |")
+    L.append("|" + "---|" * (3 + len(PROFILE_COLUMNS)))
+    order = {(c, p): i for i, (p, c) in enumerate((p, c) for p in PROFILE_NAMES for c in PROFILE_CONFIGURATIONS)}
+    rows = sorted(prof_runs, key=lambda r: (r["task"], order.get((r["configuration"], r["hardware_profile"]), 99)))
+    for r in rows:
+        ok = r["completes"] if r["task"] == 2 else r["converged"]
+        cfg = "flight configuration" if r["configuration"] == "flight" else "paper's law"
+        L.append(
+            f"| {r['task']} | {cfg} | {r['hardware_profile']} | {_f(ok)} | {_f(r['final_abs_err_deg'], '{:.3f}')} | "
+            f"{_f(r['settle_time_s'])} | {_f(r['peak_abs_torque_Nm'], '{:.0f}')} | "
+            f"{_f(r['max_active_rate_rad_s'], '{:.4f}')} | {_f(r['max_dist_est_err_Nm'], '{:.1f}')} |"
+        )
+    L.append("")
     return L
 
 

@@ -1,5 +1,8 @@
 """Metrics of one study run from its trace: convergence, settle time, peak torque, divergence,
-overshoot, base attitude, reaching and sliding times.
+overshoot, base attitude, joint rates, the disturbance estimate's error, reaching and sliding times.
+
+Angles and rates are the truth (``trace.truth``: the plant's ``q_true``/``qd_true`` where the trace
+has them); the controller saw the measured values.
 """
 
 from __future__ import annotations
@@ -7,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..trace import Trace
-from .plan import _DEG, BASE_BOUND_DEG, CONV_TOL_DEG, DEADLINE_S, DIVERGED_ERR_DEG, SLIDE_EPS
+from .plan import _DEG, BASE_BOUND_DEG, CONV_TOL_DEG, DEADLINE_S, DIST_EST_FROM_S, DIVERGED_ERR_DEG, SLIDE_EPS
 
 __all__ = ["run_metrics", "reaching_and_sliding"]
 
@@ -60,10 +63,11 @@ def run_metrics(
     settle = None if i_set is None else float(t[i_set])
     converged = bool(ok_run and settle is not None and settle <= deadline)
 
+    q_true = trace.truth("q")
     tgt = np.asarray(trace.meta["target"], dtype=float)
-    q0 = np.radians(np.asarray(sc.get("q0_deg"), dtype=float))[pas] if "q0_deg" in sc else trace["q"][0, pas]
+    q0 = np.radians(np.asarray(sc.get("q0_deg"), dtype=float))[pas] if "q0_deg" in sc else q_true[0, pas]
     direction = np.sign(tgt - q0)
-    past = (trace["q"][:, pas] - tgt) * direction * _DEG
+    past = (q_true[:, pas] - tgt) * direction * _DEG
     overshoot = float(max(0.0, np.max(past))) if past.size else 0.0
 
     n = trace["tau"].shape[1]
@@ -80,8 +84,14 @@ def run_metrics(
 
     pre = t < diverged_at if diverged_at is not None else np.ones(len(t), bool)
     pre[0] = True
-    qa = trace["q"][:, act][pre]
-    rate = float(np.max(np.abs(trace["qd"][:, act][pre]))) if "qd" in trace.signals else 0.0
+    qa = q_true[:, act][pre]
+    rate = float(np.max(np.abs(trace.truth("qd")[:, act][pre]))) if "qd" in trace.signals else 0.0
+    late = pre & (t >= DIST_EST_FROM_S)
+    dist_err = (
+        float(np.max(np.abs(trace["tau_dist"][late][:, act] - trace["tau_dist_hat"][late][:, act])))
+        if np.any(late) and "tau_dist" in trace.signals and "tau_dist_hat" in trace.signals
+        else None
+    )
     excursion = float(np.max(np.abs(qa - qa[0])) * _DEG)
     att_pre = float(np.max(att[pre])) if att.size else 0.0
 
@@ -113,6 +123,7 @@ def run_metrics(
         "saturated_steps": int(np.count_nonzero(sat > 0)),
         "max_active_rate_rad_s": rate,
         "max_active_excursion_deg": excursion,
+        "max_dist_est_err_Nm": dist_err,
         "max_base_att_before_divergence_deg": att_pre,
         "reaching": reaching_and_sliding(trace, b=b, task=task),
         "criteria": {

@@ -10,9 +10,10 @@ from dataclasses import dataclass
 
 from controller_fmu.flight import PAPER_LAW
 from controller_fmu.observer import FLIGHT_GAIN
+from plant.hardware import PROFILE_NAMES
 
 from ..errors import FreeswingInputError
-from ..scenario import Scenario, bundled_scenario
+from ..scenario import ARM_PRESETS, Scenario, bundled_scenario
 
 __all__ = [
     "RunSpec",
@@ -34,6 +35,17 @@ __all__ = [
     "study_scenario",
     "headline_k_n",
     "plan_jobs",
+    "ProfileSpec",
+    "PROFILE_NAMES",
+    "PROFILE_CONFIGURATIONS",
+    "PROFILE_ETA",
+    "PROFILE_NOISE_SEED",
+    "PROFILE_QUICK",
+    "PROFILE_RUNS",
+    "PROFILE_RUN_FIELDS",
+    "DIST_EST_FROM_S",
+    "profile_scenario",
+    "profile_jobs",
 ]
 
 
@@ -205,6 +217,7 @@ RUN_FIELDS = {
     "saturated_steps": int,
     "max_active_rate_rad_s": float,
     "max_active_excursion_deg": float,
+    "max_dist_est_err_Nm": (float, type(None)),
     "max_base_att_before_divergence_deg": float,
     "residual_after_cancel": (float, type(None)),
     "reaching": list,
@@ -213,6 +226,8 @@ RUN_FIELDS = {
     "criteria": dict,
     "wall_time_s": float,
     "scenario": dict,
+    "hardware_profile": str,
+    "part": str,
 }
 
 
@@ -283,4 +298,151 @@ def plan_jobs(quick: bool = False, *, duration: float | None = None, keys=None) 
         if not quick and spec.key in DIST_SCALE_RUNS:
             for f in DIST_SCALES:
                 jobs.append((spec, float(k0), False, _job_scenario(spec, k0, base, f), float(f)))
+    return jobs
+
+
+# --------------------------------------------------------------------------- the profile table
+#: reaching-law gain of both configurations of the profile table: the flight configuration's eta
+#: (requirements/control.toml), 1/s^2
+PROFILE_ETA = 0.3
+#: the two controllers of the profile table: the controller's defaults (the flight configuration)
+#: and the paper's law (Jia et al. 2021: PAPER_LAW, observer off)
+PROFILE_CONFIGURATIONS = ("flight", "paper")
+#: the plant's noise seed of every profile-table run (neither the verification seed 0 nor the
+#: tuning seed 11)
+PROFILE_NOISE_SEED = 20
+#: the (task, profile) cells ``--quick`` runs (both configurations each)
+PROFILE_QUICK = ((1, "ideal"), (1, "nominal"))
+#: max |tau_dist - tau_dist_hat| is taken from this time on (the observer's start-up excluded), s
+DIST_EST_FROM_S = 1.0
+
+
+@dataclass(frozen=True)
+class ProfileSpec:
+    """One run of the profile table: a configuration on the flight arm under one hardware profile.
+
+    Attributes
+    ----------
+    task : int
+        1 or 2 (the study's scenario of that task).
+    configuration : str
+        ``"flight"`` (the controller's defaults at eta = :data:`PROFILE_ETA`) or ``"paper"`` (the
+        paper's law: the same eta, :data:`~controller_fmu.flight.PAPER_LAW`, observer gain 0).
+    profile : str
+        One of :data:`PROFILE_NAMES`.
+    """
+
+    task: int
+    configuration: str
+    profile: str
+
+    @property
+    def key(self) -> str:
+        return f"prof-t{self.task}-{self.configuration}-{self.profile}"
+
+    @property
+    def controller(self) -> str:
+        return "AFTSMC"
+
+    @property
+    def label(self) -> str:
+        cfg = "flight configuration" if self.configuration == "flight" else "paper's law"
+        return f"task {self.task} {cfg} ({self.profile})"
+
+
+PROFILE_RUNS = tuple(ProfileSpec(t, c, p) for t in (1, 2) for p in PROFILE_NAMES for c in PROFILE_CONFIGURATIONS)
+
+#: every field of one profile-table run in compare.json (``part`` = ``"profiles"``), with its JSON
+#: type(s); the metric fields mean what they mean in :data:`RUN_FIELDS`
+PROFILE_RUN_FIELDS = {
+    "key": str,
+    "label": str,
+    "task": int,
+    "controller": str,
+    "configuration": str,
+    "arm": str,
+    "eta": float,
+    "observer_gain": float,
+    "K_n": float,
+    "headline": bool,
+    "part": str,
+    "hardware_profile": str,
+    "status": str,
+    "converged": bool,
+    "completes": bool,
+    "settle_time_s": (float, type(None)),
+    "first_in_tol_s": (float, type(None)),
+    "diverged_at_s": (float, type(None)),
+    "final_abs_err_deg": float,
+    "max_track_err_deg": float,
+    "peak_abs_torque_Nm": float,
+    "peak_torque_Nm": float,
+    "peak_torque_joint": int,
+    "peak_torque_time_s": float,
+    "max_base_att_err_deg": float,
+    "overshoot_deg": float,
+    "saturated_steps": int,
+    "max_active_rate_rad_s": float,
+    "max_active_excursion_deg": float,
+    "max_dist_est_err_Nm": (float, type(None)),
+    "criteria": dict,
+    "wall_time_s": float,
+    "scenario": dict,
+}
+
+
+def profile_scenario(spec: ProfileSpec, base: Scenario) -> Scenario:
+    """The scenario of one profile-table run: the study's task scenario on the flight arm, the plant
+    at ``spec.profile`` (seed :data:`PROFILE_NOISE_SEED`), AFTSMC at eta = :data:`PROFILE_ETA`.
+
+    The flight configuration leaves every other controller parameter at its default (observer on,
+    rate-limited path, joint-rate servo, estimate); the paper's law adds
+    :data:`~controller_fmu.flight.PAPER_LAW` and ``observer_gain = 0`` on the same plant and the
+    same nominal model (the flight arm's armature included), so the two differ only in the law.
+    """
+    if spec.configuration not in PROFILE_CONFIGURATIONS:
+        raise FreeswingInputError(
+            f"profile table: configuration {spec.configuration!r}; allowed: {', '.join(PROFILE_CONFIGURATIONS)}"
+        )
+    if spec.profile not in PROFILE_NAMES:
+        raise FreeswingInputError(
+            f"profile table: hardware_profile {spec.profile!r}; allowed: {', '.join(PROFILE_NAMES)}"
+        )
+    params: dict = {"eta": PROFILE_ETA}
+    if spec.configuration == "paper":
+        params.update({"K_n": headline_k_n(base), "observer_gain": 0.0, **PAPER_LAW})
+    armature, gear_ratio = ARM_PRESETS["flight"]
+    hardware = (("hardware_profile", spec.profile), ("noise_seed", PROFILE_NOISE_SEED))
+    return base.replace(
+        controller=spec.controller,
+        name=spec.key,
+        params=params,
+        armature=armature,
+        gear_ratio=gear_ratio,
+        hardware=hardware,
+    )
+
+
+def profile_jobs(quick: bool = False, *, duration: float | None = None, keys=None) -> list:
+    """The profile table's runs as ``(spec, scenario)`` tuples.
+
+    Parameters
+    ----------
+    quick : bool
+        Only the cells of :data:`PROFILE_QUICK` (task 1, "ideal" and "nominal"), both configurations.
+    duration : float, optional
+        Override the scenario duration (s), e.g. for shortened tests.
+    keys : iterable of str, optional
+        Only these run keys.
+    """
+    bases = {t: study_scenario(t) for t in (1, 2)}
+    if duration is not None:
+        bases = {t: b.replace(duration=float(duration)) for t, b in bases.items()}
+    jobs = []
+    for spec in PROFILE_RUNS:
+        if quick and (spec.task, spec.profile) not in PROFILE_QUICK:
+            continue
+        if keys is not None and spec.key not in keys:
+            continue
+        jobs.append((spec, profile_scenario(spec, bases[spec.task])))
     return jobs
