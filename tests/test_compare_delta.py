@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from controller_fmu.flight import PAPER_LAW
 from verification import study as C
 from verification.cosim.inprocess import run_inprocess
 
@@ -22,7 +23,9 @@ def _sat(s, b):
 
 @pytest.mark.parametrize("task,eta", [(1, 1.5), (1, 0.1), (2, 1.0)])
 def test_delta_matches_the_sliding_variables(task, eta):
-    sc = C.study_scenario(task).replace(controller="TSMC", duration=0.6, params={"eta": eta, "observer_gain": 0.0})
+    # the paper's law (the flight features off): s follows the reaching law plus delta
+    params = {"eta": eta, "observer_gain": 0.0, **PAPER_LAW}
+    sc = C.study_scenario(task).replace(controller="TSMC", duration=0.6, params=params)
     tr = run_inprocess(sc)
     assert tr.meta["status"] == "ok"
     d = C.lumped_delta(tr, sc, stride=1)
@@ -44,7 +47,12 @@ def test_delta_matches_the_sliding_variables(task, eta):
 
 def test_delta_is_zero_for_an_exact_model():
     sc = C.study_scenario(1).replace(
-        controller="TSMC", duration=0.2, link_mass_pct=0.0, link_inertia_pct=0.0, dist_amplitude=0.0
+        controller="TSMC",
+        duration=0.2,
+        link_mass_pct=0.0,
+        link_inertia_pct=0.0,
+        dist_amplitude=0.0,
+        params={"observer_gain": 0.0, **PAPER_LAW},
     )
     tr = run_inprocess(sc)
     d = C.lumped_delta(tr, sc, stride=1)

@@ -7,6 +7,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from controller_fmu.flight import PAPER_LAW
+
 from ..scenario import Scenario
 from ..trace import Trace
 
@@ -181,7 +183,9 @@ def design_analysis(scenario: Scenario, etas=(0.1, 1.5), n_phase: int = 400) -> 
     worst = np.abs(S) @ amp + np.abs(S) @ np.abs(np.asarray(scenario._per_joint(scenario.dist_bias, "b")))
     model_t0: dict[float | str, list[float] | float] = {}
     for eta in etas:
-        sc = scenario.replace(controller="TSMC", params={"eta": float(eta)}, duration=scenario.comm_step)
+        # the paper's law (Jia et al. 2021): the flight features and the observer off
+        params = {"eta": float(eta), "observer_gain": 0.0, **PAPER_LAW}
+        sc = scenario.replace(controller="TSMC", params=params, duration=scenario.comm_step)
         plant, ctrl = build_pair(sc)
         y0 = plant.outputs()
         tau = ctrl.step(0.0, y0["q"], y0["qd"], y0["base_quat"], y0["base_omega"], y0["base_vel"])
