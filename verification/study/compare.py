@@ -18,8 +18,11 @@ worker, else a local pool of spawned processes with one BLAS thread each).
 Outputs in ``--out DIR``:
 
 - ``compare.json``: a list of runs (:data:`~verification.study.plan.RUN_FIELDS`), each with the
-  scenario it ran and, under ``paper``, the paper's values of that run (figure, peak, reduction,
-  reference run, outcome);
+  scenario it ran, its ``hardware_profile`` ("ideal" for the study's runs) and, under ``paper``, the
+  paper's values of that run (figure, peak, reduction, reference run, outcome); then the profile
+  table's runs (``part`` = ``"profiles"``, :data:`~verification.study.plan.PROFILE_RUN_FIELDS`): the
+  flight configuration and the paper's law on the flight arm under each hardware profile, tasks 1
+  and 2 (``--quick``: task 1, "ideal" and "nominal"), through the compiled in-process loop;
 - ``compare.md``: the table against the paper's numbers, the qualitative-claims checklist, the
   K_n sweep, the bound analysis of the lumped effect delta, reaching/sliding times;
 - PNG figures (:mod:`verification.study.figures`).
