@@ -14,7 +14,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .errors import ControllerError
-from .flight import ANGLE_FILTER_HZ, ESTIMATE_RATE_LIMIT, FLIGHT_ARMATURE_KGM2, JOINT_RATE_LIMIT, PATH_ACCEL_S
+from .flight import (
+    ANGLE_FILTER_HZ,
+    ESTIMATE_RATE_LIMIT,
+    FLIGHT_ARMATURE_KGM2,
+    JOINT_RATE_LIMIT,
+    PATH_ACCEL_S,
+    RATE_SERVO_GAIN,
+)
 from .observer import FLIGHT_GAIN, check_gain
 
 __all__ = ["ControllerConfig", "MODES", "TASKS", "REFERENCE_PROFILES", "RATE_ESTIMATES", "ANGLE_ESTIMATES"]
@@ -182,6 +189,11 @@ class ControllerConfig:
         the SSRMS class. On: the active accelerations are bounded so that every active joint's
         rate stays within the limit one control step ahead (see
         :class:`SwingFailureController`).
+    rate_servo_gain : float
+        Gain k_w of the joint-rate servo, 1/s (>= 0): each active acceleration is bounded to
+        ``k_w (+-limit - theta_dot)``; 0 = the one-step bound ``k_w = 1 / h``. Default
+        :data:`controller_fmu.flight.RATE_SERVO_GAIN` (19.3 1/s: a tenth of the inverse lag of the
+        "nominal" sensing and torque chain).
     rate_margin : float
         Fraction of ``joint_rate_limit`` the rate-limited path plans for, in (0, 1], default 0.8
         (the rest is the reserve of the sliding law and the disturbance).
@@ -233,6 +245,7 @@ class ControllerConfig:
     armature: object = FLIGHT_ARMATURE_KGM2
     reference_profile: str = "rate-limited"
     joint_rate_limit: float = JOINT_RATE_LIMIT
+    rate_servo_gain: float = RATE_SERVO_GAIN
     rate_margin: float = 0.8
     path_accel_s: float = PATH_ACCEL_S
     sigma_feasible: float = 0.05
@@ -357,6 +370,7 @@ class ControllerConfig:
             raise ControllerError(f"reference_profile is {self.reference_profile!r}; allowed: step, rate-limited")
         for name, lo, hi, lo_open in (
             ("joint_rate_limit", 0.0, math.inf, False),
+            ("rate_servo_gain", 0.0, math.inf, False),
             ("rate_margin", 0.0, 1.0, True),
             ("path_accel_s", 0.0, math.inf, True),
             ("sigma_feasible", 0.0, math.inf, False),

@@ -21,6 +21,7 @@ __all__ = [
     "ESTIMATE_RATE_LIMIT",
     "PATH_ACCEL_S",
     "ANGLE_FILTER_HZ",
+    "RATE_SERVO_GAIN",
     "PAPER_LAW",
 ]
 
@@ -53,6 +54,13 @@ _SIGMA_R = 5.90e-5
 #: corner of the angle fusion, Hz: the steady-state Kalman gain at those noise levels and a 1 ms step
 #: (:func:`controller_fmu.estimate.fusion_corner_rule`): 0.129 Hz
 ANGLE_FILTER_HZ = fusion_corner_rule(_SIGMA_Q, _SIGMA_R, 1e-3)
+#: gain of the joint-rate servo, 1/s: ``k_w = 1 / (10 tau)`` with tau the lag between an active
+#: joint's true rate and the servo's correction at the "nominal" profile (2 ms latency, the
+#: resolver's 100 Hz filter and the 100 Hz torque loop, 1 / (2 pi 100 Hz) each): 19.3 1/s. The
+#: one-step bound (k_w = 1 / h) corrects to the limit from a rate 3.6 ms old and let the true rate
+#: pass it (0.069826 rad/s on the study's task 1 at the "nominal" profile)
+_TAU_LAG = 2e-3 + 2.0 / (2.0 * math.pi * 100.0)
+RATE_SERVO_GAIN = 1.0 / (10.0 * _TAU_LAG)
 #: the parameters that switch the flight features off (the paper's step reference, no joint-rate
 #: limit, the observer's residual applied as it is, the measured angles); armature and observer gain
 #: are the caller's (the arm's and the study's)

@@ -632,6 +632,18 @@ _TABLE = (
         "rate limit of every active joint (0 = off; 0.0698 rad/s is the SSRMS class)",
     ),
     (
+        "rate_servo_gain",
+        "Real",
+        None,
+        "parameter",
+        "fixed",
+        "1/s",
+        0.0,
+        _INF,
+        _CFG,
+        "gain of the joint-rate servo (0 = the one-step bound)",
+    ),
+    (
         "rate_margin",
         "Real",
         None,

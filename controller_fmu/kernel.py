@@ -50,8 +50,10 @@ the same angle). The duration is ``1 / v + t_a`` (``2 t_a`` at ``v = 1 / t_a`` i
 short to cruise).
 
 Joint-rate servo (``F_WLIM > 0``): after step 5 each active acceleration is bounded to
-``[(-limit - theta_dot_i) / h, (limit - theta_dot_i) / h]`` so that ``theta_dot_i + h theta_dd_i``
-stays within the limit (see :class:`controller_fmu.SwingFailureController`).
+``k_w [-limit - theta_dot_i, limit - theta_dot_i]`` (``k_w = F_WGAIN`` 1/s, or ``1 / h`` when it is 0:
+then ``theta_dot_i + h theta_dd_i`` stays within the limit in one step; a smaller k_w approaches the
+limit exponentially, so a lagged rate measurement does not carry the joint past it; see
+:class:`controller_fmu.SwingFailureController`).
 
 Hold (``st[S_HOLD] = 1``, set at a step with ``st[S_CHECK] = 1`` whose ``sigma_min(A) <
 F_SIGF``): the active accelerations are ``-K_n theta_dot_A - (K_n^2 / 4) (theta_A - theta_hold)``
@@ -91,6 +93,7 @@ from ._vendor.jitcache import drop_stale_cache
 from ._vendor.mjcapi import I_COMPOS, I_COMVEL, I_CRB, I_FULLM, I_KINEMATICS, I_RNE, call_full_m, call_md, call_rne
 from .attitude import attitude_scalars
 from .kernel_flight import _applied_update, cruise_path, rate_filter
+from .layout import *  # noqa: F403  (the layout's names, re-exported through __all__)
 from .layout import (
     C_ALPHA,
     C_ALPHAR,
@@ -106,7 +109,6 @@ from .layout import (
     C_TMAX,
     C_Y0,
     F_BA,
-    F_BR,
     F_EMIN,
     F_H,
     F_INVDT,
@@ -115,10 +117,8 @@ from .layout import (
     F_KO,
     F_KOJ,
     F_LAM2MAX,
-    F_LQ,
     F_PROF,
     F_R,
-    F_RATE,
     F_RLIM,
     F_SDA,
     F_SIG0,
@@ -126,6 +126,7 @@ from .layout import (
     F_T,
     F_TACC,
     F_VMARG,
+    F_WGAIN,
     F_WLIM,
     I_HDR,
     I_M,
@@ -138,11 +139,9 @@ from .layout import (
     I_TASK,
     MODE_AFTSMC,
     MODE_BASELINE,
-    MODE_TSMC,
     N_CH,
     N_F,
     PROFILE_RATE_LIMITED,
-    PROFILE_STEP,
     S_CHECK,
     S_HDR,
     S_HOLD,
@@ -151,12 +150,7 @@ from .layout import (
     S_PV,
     S_QB0,
     S_T0,
-    angle_offset,
-    obs_offset,
     out_layout,
-    rate_offset,
-    shape_offset,
-    slices,
     state_size,
 )
 
@@ -178,74 +172,9 @@ __all__ = [
     "chol_solve",
     "lu_solve",
     "sym_eig",
-    "out_layout",
-    "slices",
-    "obs_offset",
-    "shape_offset",
-    "rate_offset",
-    "angle_offset",
-    "state_size",
     "rate_filter",
-    "I_N",
-    "I_NV",
-    "I_NU",
-    "I_NA",
-    "I_NP",
-    "I_M",
-    "I_TASK",
-    "I_MODE",
-    "I_HDR",
-    "F_R",
-    "F_EMIN",
-    "F_SDA",
-    "F_INVDT",
-    "F_KN",
-    "F_KNP",
-    "F_SIG0",
-    "F_LAM2MAX",
-    "F_T",
-    "F_KO",
-    "F_H",
-    "F_PROF",
-    "F_WLIM",
-    "F_VMARG",
-    "F_TACC",
-    "F_SIGF",
-    "F_RLIM",
-    "F_BA",
-    "F_KOJ",
-    "F_RATE",
-    "F_BR",
-    "F_LQ",
-    "N_F",
-    "C_ALPHA",
-    "C_ALPHAR",
-    "C_K",
-    "C_ETA",
-    "C_INVB",
-    "C_KP",
-    "C_KD",
-    "C_INVS",
-    "C_INVSD",
-    "C_GDT",
-    "C_TMAX",
-    "C_TARGET",
-    "C_Y0",
-    "N_CH",
-    "S_T0",
-    "S_QB0",
-    "S_PT0",
-    "S_PV",
-    "S_PDUR",
-    "S_CHECK",
-    "S_HOLD",
-    "S_HDR",
-    "PROFILE_STEP",
-    "PROFILE_RATE_LIMITED",
     "cruise_path",
-    "MODE_TSMC",
-    "MODE_AFTSMC",
-    "MODE_BASELINE",
+    *_layout.__all__,  # the array layout's names, re-exported
 ]
 
 #: The arrays and addresses of one controller that stay fixed from step to step, as the compiled loops
@@ -735,12 +664,12 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
             ja = ip[o_act + c]
             thdd[c] = meas[i_qd + ja] * nk - (meas[4 + ja] - st[o_qh + c]) * kh
     wlim = fp[F_WLIM]
-    if wlim > 0.0:  # joint-rate servo: theta_dot + h theta_dd within [-limit, limit]
-        inv_h = 1.0 / fp[F_H]
+    if wlim > 0.0:  # joint-rate servo: theta_dd within k_w [-limit - theta_dot, limit - theta_dot]
+        kw = fp[F_WGAIN] if fp[F_WGAIN] > 0.0 else 1.0 / fp[F_H]
         for c in range(na):
             qdc = meas[i_qd + ip[o_act + c]]
-            hi = (wlim - qdc) * inv_h
-            lo = (-wlim - qdc) * inv_h
+            hi = (wlim - qdc) * kw
+            lo = (-wlim - qdc) * kw
             if thdd[c] > hi:
                 thdd[c] = hi
             elif thdd[c] < lo:

@@ -48,6 +48,7 @@ __all__ = [
     "F_RATE",
     "F_BR",
     "F_LQ",
+    "F_WGAIN",
     "N_F",
     "C_ALPHA",
     "C_ALPHAR",
@@ -104,8 +105,9 @@ I_N, I_NV, I_NU, I_NA, I_NP, I_M, I_TASK, I_MODE, I_HDR = range(9)
     F_RATE,
     F_BR,
     F_LQ,
+    F_WGAIN,
     N_F,
-) = range(23)
+) = range(24)
 # per-channel rows of ch
 (C_ALPHA, C_ALPHAR, C_K, C_ETA, C_INVB, C_KP, C_KD, C_INVS, C_INVSD, C_GDT, C_TMAX, C_TARGET, C_Y0, N_CH) = range(14)
 # state header of st
