@@ -155,6 +155,7 @@ def plan_campaign(reqs: RequirementSet, *, seed: int = 0, quick: bool = False, o
         points = [("nominal", 0, plan.nominal, int(seed))]
         pinned = plan.pinned[:1] if quick else plan.pinned  # --quick: the first pinned point only
         points += [("pinned", i, p, int(seed)) for i, p in enumerate(pinned)]
+        points += [("reported", i, p, int(seed)) for i, p in enumerate(plan.reported)]
         points += [("sample", j, p, s) for j, (p, s) in enumerate(sample_points(req, seed, count))]
         for kind, idx, point, run_seed in points:
             for task, ctrl in plan.pairs:
@@ -389,15 +390,18 @@ class Outcome:
 
     @property
     def counts(self) -> dict:
+        """Verdict -> number of counted runs (a "reported" run is shown, not counted)."""
         c = {PASS: 0, FAIL: 0, INCONCLUSIVE: 0}
         for r in self.runs:
-            c[r.verdict] = c.get(r.verdict, 0) + 1
+            if r.kind != "reported":
+                c[r.verdict] = c.get(r.verdict, 0) + 1
         return c
 
     @property
     def counterexamples(self) -> list:
         return sorted(
-            (r for r in self.runs if r.verdict == FAIL), key=lambda r: (r.robustness, r.kind, r.index, r.task)
+            (r for r in self.runs if r.verdict == FAIL and r.kind != "reported"),
+            key=lambda r: (r.robustness, r.kind, r.index, r.task),
         )
 
 
@@ -426,8 +430,13 @@ def violation_upper_bound(n: int, failures: int, confidence: float = 0.95) -> fl
     return float(beta.ppf(confidence, failures + 1, n - failures))
 
 
+#: the order of run kinds in a requirement's evidence
+_KIND_ORDER = {"nominal": 0, "pinned": 1, "sample": 2, "reported": 3}
+
+
 def _own_verdict(runs: list, checks: list) -> tuple:
-    vs = [r.verdict for r in runs] + [c["verdict"] for c in checks]
+    # a "reported" run is shown in the report and not counted (ScenarioPlan.reported)
+    vs = [r.verdict for r in runs if r.kind != "reported"] + [c["verdict"] for c in checks]
     if not vs:
         return NOT_RUN, "no runs"
     if FAIL in vs:
@@ -450,7 +459,12 @@ def aggregate(reqs: RequirementSet, runs_by_uid: dict, checks_by_uid: dict, plot
     for req in reqs:
         runs = sorted(
             runs_by_uid.get(req.uid, []),
-            key=lambda r: ({"nominal": 0, "pinned": 1, "sample": 2}[r.kind], r.index, r.task, r.controller),
+            key=lambda r: (
+                {"nominal": 0, "pinned": 1, "sample": 2, "reported": 3}[r.kind],
+                r.index,
+                r.task,
+                r.controller,
+            ),
         )
         checks = checks_by_uid.get(req.uid, [])
         if req.criterion is None and not checks:
@@ -459,7 +473,7 @@ def aggregate(reqs: RequirementSet, runs_by_uid: dict, checks_by_uid: dict, plot
             own, why = NOT_RUN, "no scenarios: nothing ran (add [req.scenarios] tasks and controllers)"
         else:
             own, why = _own_verdict(runs, checks)
-        with_rob = [r for r in runs if r.robustness is not None]
+        with_rob = [r for r in runs if r.robustness is not None and r.kind != "reported"]
         worst = min(with_rob, key=lambda r: (r.robustness, r.kind, r.index, r.task)) if with_rob else None
         out[req.uid] = Outcome(
             req.uid, own, why, own, runs, checks, worst, plots.get(worst.unit_key) if worst else None

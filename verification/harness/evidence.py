@@ -194,6 +194,7 @@ def _stats(o) -> dict:
 
     return {
         "runs": len(o.runs),
+        "reported": sum(r.kind == "reported" for r in o.runs),
         "pass": c.get(PASS, 0),
         "fail": c.get(FAIL, 0),
         "inconclusive": c.get(INCONCLUSIVE, 0),

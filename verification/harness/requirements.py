@@ -55,6 +55,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from plant.hardware import PROFILE_NAMES
+
 from ..errors import FreeswingInputError
 from ..scenario import CONTROLLERS, TASK_NAMES, scenario_from_dict
 from .checks import CHECKS
@@ -99,6 +101,7 @@ STATUSES = ("draft", "proposed", "approved", "deprecated")
 ENVELOPE_DIMS = {
     "link_mass_pct": ("uncertainty", "link_mass_pct", "%"),
     "link_inertia_pct": ("uncertainty", "link_inertia_pct", "%"),
+    "armature_pct": ("uncertainty", "armature_pct", "%"),
     "dist_amplitude_Nm": ("disturbance", "amplitude_Nm", "N.m"),
     "dist_frequency_Hz": ("disturbance", "frequency_Hz", "Hz"),
     "dist_phase_rad": ("disturbance", "phase_rad", "rad"),
@@ -150,6 +153,7 @@ _SCN = {
     "samples",
     "quick_samples",
     "pinned",
+    "reported",
     "variants",
 }
 _VARIANT = {"controller", "params", "runner"}
@@ -204,6 +208,10 @@ class ScenarioPlan:
         i.i.d. draws of the envelope in the default and the quick campaign.
     pinned : tuple of dict
         Envelope points always run (pinned counterexamples).
+    reported : tuple of dict
+        At most one run shown in the report and not counted in the verdict (a case beyond the
+        envelope, such as the "pessimistic" hardware profile: ``hardware_profile`` names it; the
+        point's hardware dimensions are then the profile's).
     variants : dict
         name -> {controller, params, runner}: second runs of every scenario.
     """
@@ -218,6 +226,7 @@ class ScenarioPlan:
     samples: int = 8
     quick_samples: int = 1
     pinned: tuple = ()
+    reported: tuple = ()
     variants: dict = field(default_factory=dict)
 
     @property
@@ -367,6 +376,9 @@ def point_to_scenario_dict(
             continue
         if dim in HARDWARE_DIMS:
             hw[dim] = float(value)
+            continue
+        if dim == "hardware_profile":  # a reported point's profile (ScenarioPlan.reported)
+            d.setdefault("hardware", {})["hardware_profile"] = str(value)
             continue
         table, key, _ = ENVELOPE_DIMS[dim]
         if dim in PROFILE_DIMS:
@@ -564,7 +576,7 @@ class _Checker:
             if r:
                 out[k] = r
         for k, (lo, _hi) in out.items():
-            if k in ("link_mass_pct", "link_inertia_pct") and lo <= -100:
+            if k in ("link_mass_pct", "link_inertia_pct", "armature_pct") and lo <= -100:
                 self.add(uid, f"envelope.{k}", f"min {lo:g} gives a non-positive mass/inertia; allowed: > -100")
             nonneg = ("dist_frequency_Hz", "passive_damping", "failure_time_s", "dist_accel_radps2")
             if k in nonneg and lo < 0:
@@ -682,6 +694,28 @@ class _Checker:
                 full = dict(nominal)
                 full.update(q)
                 pinned.append(full)
+        reported = []
+        rl = s.get("reported", [])
+        if not isinstance(rl, list) or len(rl) > 1:
+            self.add(uid, "scenarios.reported", "must be a list of at most one point (a run shown, not counted)")
+            rl = []
+        for i, p in enumerate(rl):
+            where = f"scenarios.reported[{i}]"
+            if not isinstance(p, dict):
+                self.add(uid, where, "must be a table of envelope dimensions (and hardware_profile)")
+                continue
+            p = dict(p)
+            prof = p.pop("hardware_profile", None)
+            if prof is not None and prof not in PROFILE_NAMES:
+                self.add(uid, f"{where}.hardware_profile", f"is {prof!r}; allowed: {', '.join(PROFILE_NAMES)}")
+                continue
+            q = self._point(uid, where, p, {k: (-math.inf, math.inf) for k in envelope}) if p else {}
+            if q is not None:
+                full = {k: v for k, v in nominal.items() if not (prof and k in HARDWARE_DIMS)}
+                full.update(q)
+                if prof:
+                    full["hardware_profile"] = prof
+                reported.append(full)
         variants = {}
         vt = s.get("variants", {})
         if not isinstance(vt, dict):
@@ -735,6 +769,7 @@ class _Checker:
             samples=counts["samples"],
             quick_samples=counts["quick_samples"],
             pinned=tuple(pinned),
+            reported=tuple(reported),
             variants=variants,
         )
         # every combination must make a valid scenario (nominal point), and every variant too

@@ -188,6 +188,30 @@ def _dist_err(tr: Trace) -> np.ndarray:
     return np.abs(hat - np.asarray(tr.signals["tau_dist"], dtype=float))
 
 
+#: the window after a reversal of a joint's true rate that CTL-OBS-002 leaves out, s
+REVERSAL_WINDOW_S = 0.2
+
+
+def _dist_err_outside_reversals(tr: Trace) -> np.ndarray:
+    """:func:`_dist_err` with 0 in the :data:`REVERSAL_WINDOW_S` after every sign change of the joint's
+    true rate (a friction reversal: a step of 2 F_c in tau_dist that no causal estimator follows
+    within one step), per joint, N.m, shape (N, n)."""
+    err = _dist_err(tr)
+    qd = tr.truth("qd")
+    t = np.asarray(tr.t, dtype=float)
+    sgn = np.sign(qd)
+    for i in range(qd.shape[1]):
+        s = sgn[:, i]
+        nz = np.flatnonzero(s != 0)
+        if nz.size < 2:
+            continue
+        # a reversal: two successive nonzero signs differ (a rest at exactly 0 in between included)
+        flips = nz[1:][s[nz[1:]] != s[nz[:-1]]]
+        for k in flips:
+            err[(t >= t[k]) & (t < t[k] + REVERSAL_WINDOW_S), i] = 0.0
+    return err
+
+
 def _drift(x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(x - x[:1], axis=1, keepdims=True)
 
@@ -247,6 +271,12 @@ _CATALOGUE = {
         True,
         lambda tr: _dist_err(tr)[:, _active_index(tr)],
         "observer error of each active joint: |tau_dist_hat - tau_dist|",
+    ),
+    "active.dist_err_outside_reversals": SignalDef(
+        "N.m",
+        True,
+        lambda tr: _dist_err_outside_reversals(tr)[:, _active_index(tr)],
+        "observer error of each active joint outside 0.2 s after each reversal of its true rate",
     ),
     "tau_active_abs": SignalDef(
         "N.m",
