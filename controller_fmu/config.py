@@ -348,9 +348,11 @@ class ControllerConfig:
         put("observer_rate_limit", float(v))
         for name in ("observer_filter_hz", "rate_filter_hz", "angle_filter_hz"):
             v = getattr(self, name)
-            inf_ok = name == "observer_filter_hz"
-            if not _is_num(v) or math.isnan(v) or v <= 0 or (math.isinf(v) and not inf_ok):
-                rng = "(0, inf] Hz (inf = off)" if inf_ok else "(0, inf) Hz"
+            off_ok = name == "observer_filter_hz"  # 0 or inf: off (0 as the FMU and JSON spell it)
+            if off_ok and _is_num(v) and v == 0:
+                v = math.inf
+            if not _is_num(v) or math.isnan(v) or v <= 0 or (math.isinf(v) and not off_ok):
+                rng = "(0, inf] Hz (0 or inf = off)" if off_ok else "(0, inf) Hz"
                 raise ControllerError(f"{name} must be a number in {rng} (got {v!r})")
             put(name, float(v))
         if self.rate_estimate not in RATE_ESTIMATES:

@@ -1,5 +1,8 @@
 """The flight configuration: the controller's defaults, each value with the rule it comes from.
 
+The rules' values are rounded to the digits stated (a decimal that every parameter file and FMI
+master carries exactly, so an SSP's parameter set and the FMU's defaults are the same numbers).
+
 docs/design.md §13 gives the analysis; the values were chosen on the tuning set
 (``tools/flight_analysis/tuning_set.py``: its own seed and scenarios, never the verification seed)
 after the analysis was written. :data:`PAPER_LAW` switches every flight feature off again: with it
@@ -42,7 +45,7 @@ _HF_MAX, _HF_WINDOW = 0.01 * TORQUE_RATING_NM, 0.05
 #: at its slew limit and the command at 24-26 N.m of high-frequency torque with ideal sensors. The
 #: price: the estimate lags a disturbance slewing faster than R (the envelope's steepest, 248 N.m at
 #: 1 Hz on joint 4 in task 2, slews at 1558 N.m/s); the sliding law absorbs the rest
-ESTIMATE_RATE_LIMIT = 4.0 * 0.5 * _HF_MAX / _HF_WINDOW
+ESTIMATE_RATE_LIMIT = round(4.0 * 0.5 * _HF_MAX / _HF_WINDOW, 1)
 #: acceleration time of the rate-limited path, s. The cycloidal phase's feed-forward torque has no
 #: corner; the time is the tuning set's choice: at 0.5 s the passive joints' acceleration (2 v / t_a)
 #: drove joint 3 to the rate limit within the first second and the joint-rate servo's clamp then put
@@ -55,18 +58,18 @@ _SIGMA_Q = math.hypot(math.radians(0.01) / math.sqrt(12.0), math.radians(0.003))
 _SIGMA_R = 5.90e-5
 #: corner of the angle fusion, Hz: the steady-state Kalman gain at those noise levels and a 1 ms step
 #: (:func:`controller_fmu.estimate.fusion_corner_rule`): 0.129 Hz
-ANGLE_FILTER_HZ = fusion_corner_rule(_SIGMA_Q, _SIGMA_R, 1e-3)
+ANGLE_FILTER_HZ = round(fusion_corner_rule(_SIGMA_Q, _SIGMA_R, 1e-3), 3)
 #: gain of the joint-rate servo, 1/s: ``k_w = 1 / (10 tau)`` with tau the lag between an active
 #: joint's true rate and the servo's correction at the "nominal" profile (2 ms latency, the
 #: resolver's 100 Hz filter and the 100 Hz torque loop, 1 / (2 pi 100 Hz) each): 19.3 1/s. The
 #: one-step bound (k_w = 1 / h) corrects to the limit from a rate 3.6 ms old and let the true rate
 #: pass it (0.069826 rad/s on the study's task 1 at the "nominal" profile)
 _TAU_LAG = 2e-3 + 2.0 / (2.0 * math.pi * 100.0)
-RATE_SERVO_GAIN = 1.0 / (10.0 * _TAU_LAG)
+RATE_SERVO_GAIN = round(1.0 / (10.0 * _TAU_LAG), 1)
 #: corner of the filter on the observer's residual, Hz: the second-order chain of docs/design.md §13.5
 #: rule 2 (the filter at the observer's own corner, K_O / (2 pi) = 10 Hz), which rolls the differenced
 #: rate noise off as K^2 / w^2; the reported estimate tau_dist_hat is the filtered residual
-OBSERVER_FILTER_HZ = FLIGHT_GAIN / (2.0 * math.pi)
+OBSERVER_FILTER_HZ = round(FLIGHT_GAIN / (2.0 * math.pi), 6)
 #: the parameters that switch the flight features off (the paper's step reference, no joint-rate
 #: limit, the observer's residual applied and reported as it is, the measured angles); armature and observer gain
 #: are the caller's (the arm's and the study's)
@@ -74,6 +77,6 @@ PAPER_LAW = {
     "reference_profile": "step",
     "joint_rate_limit": 0.0,
     "observer_rate_limit": 0.0,
-    "observer_filter_hz": math.inf,
+    "observer_filter_hz": 0.0,  # off
     "angle_estimate": "measured",
 }

@@ -84,6 +84,7 @@ try:
     from controller_fmu._vendor.slave import INF as _INF
     from controller_fmu._vendor.slave import POSITIVE_MIN as _POS
     from controller_fmu._vendor.slave import all_finite, expand_table
+    from controller_fmu.flight import FLIGHT_ARMATURE_KGM2, OBSERVER_FILTER_HZ
     from controller_fmu.input_hold import InputHold
 
     # Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs
@@ -603,8 +604,9 @@ _TABLE = (
         "kg.m2",
         0.0,
         _INF,
-        0.0,
-        "reflected rotor inertia J_m N^2 of the joint's drive in the nominal model (0 while the joint is passive)",
+        FLIGHT_ARMATURE_KGM2,
+        "reflected rotor inertia J_m N^2 of the joint's drive in the nominal model (the flight arm's; 0 while "
+        "the joint is passive)",
     ),
     (
         "reference_profile",
@@ -617,7 +619,7 @@ _TABLE = (
         None,
         _CFG,
         "task 1's reference: 'step' (the paper's) or 'rate-limited' (a smooth cruise path within "
-        "rate_margin * joint_rate_limit; task 1 only, needs joint_rate_limit > 0)",
+        "rate_margin * joint_rate_limit, needs joint_rate_limit > 0; task 2 keeps its quintic)",
     ),
     (
         "joint_rate_limit",
@@ -702,8 +704,8 @@ _TABLE = (
         "Hz",
         0.0,
         _INF,
-        0.0,
-        "corner of a first-order filter on the applied disturbance estimate (0 = off)",
+        OBSERVER_FILTER_HZ,
+        "corner of a first-order filter on the observer's residual, applied and reported (0 = off)",
     ),
     (
         "rate_estimate",
@@ -897,6 +899,12 @@ class SwingFailureControllerSlave(ModelSlave):
 
     def _advance(self, t: float, h: float) -> bool:
         ctrl = self._model
+        # the sample time on the controller's own grid, k h: a master that accumulates its clock
+        # (t + h + h ...) and one that multiplies (k h) then give the controller the same time, so
+        # a time-dependent reference (the path, task 2's quintic) is bit-identical in every host
+        k = round(t / self._h)
+        if abs(t - k * self._h) <= 1e-9 * max(self._h, abs(t)):
+            t = k * self._h
         if abs(h - self._h) > 1e-9 * self._h:
             return self._discard(
                 t,

@@ -25,8 +25,10 @@ HOLD_MAX_S = 0.010
 
 def hold_steps(control_step: float) -> int:
     """Consecutive steps a non-finite measured input may be held: ``floor(HOLD_MAX_S / h)``, at
-    least 1 (h = ``control_step``, s; 10 at 1 ms)."""
-    return max(1, int(math.floor(HOLD_MAX_S / control_step + 1e-9)))
+    least 1 (h = ``control_step``, s; 10 at 1 ms), at most 2**31 (a step so small that the
+    quotient overflows holds that long)."""
+    q = HOLD_MAX_S / control_step + 1e-9
+    return max(1, int(math.floor(q)) if q < 2.0**31 else 2**31)
 
 
 class InputHold:

@@ -19,5 +19,7 @@ DEFAULT_Q0 = tuple(math.radians(a) for a in DEFAULT_Q0_DEG)
 FLIGHT_GEAR_RATIO = 1000.0
 #: rotor inertia J_m of every joint's motor (rotor, resolver rotor and first gear stage), kg.m^2
 FLIGHT_ROTOR_INERTIA_KGM2 = 1.0e-4
-#: the reflected rotor inertia J_m N^2 of every joint, kg.m^2 (MuJoCo's ``armature``)
-FLIGHT_ARMATURE_KGM2 = FLIGHT_ROTOR_INERTIA_KGM2 * FLIGHT_GEAR_RATIO**2
+#: the reflected rotor inertia J_m N^2 of every joint, kg.m^2 (MuJoCo's ``armature``): 1e-4 x 1000^2,
+#: stated as the number itself (the product in binary floating point is 100.00000000000001, which a
+#: decimal parameter file such as the SSP's would not carry)
+FLIGHT_ARMATURE_KGM2 = 100.0

@@ -168,9 +168,11 @@ def _closed_loop(ctrl, steps, observer_ref=None, applied_ref=None, rate_ref=None
             M, c = nom.update(q, qd_used, quat / np.linalg.norm(quat), w, v)
             r_ref = observer_ref.update(M, c, np.concatenate([v, w, qd_used]))
             observer_ref.applied(np.concatenate([np.zeros(6), tau]))
-            worst["r"] = max(worst["r"], np.abs(r - r_ref).max() / (1 + np.abs(r_ref).max()))
-            ra_ref = applied_ref.update(r)
-            worst["ra"] = max(worst["ra"], np.abs(ra - ra_ref).max())
+            ra_ref = applied_ref.update(r_ref)
+            # the reported estimate: the filtered residual r_2 when the chain filters, else r
+            rep_ref = applied_ref.r2 if applied_ref.b > 0.0 else r_ref
+            worst["r"] = max(worst["r"], np.abs(r - rep_ref).max() / (1 + np.abs(rep_ref).max()))
+            worst["ra"] = max(worst["ra"], np.abs(ra - ra_ref).max() / (1 + np.abs(ra_ref).max()))
         rs.append(r)
         ras.append(ra)
         taus.append(tau)
@@ -238,7 +240,7 @@ def test_filtered_rates_change_the_law():
     "kw,msg",
     [
         (dict(observer_rate_limit=-1.0), "observer_rate_limit must be a finite number >= 0"),
-        (dict(observer_filter_hz=0.0), "observer_filter_hz must be a number in (0, inf]"),
+        (dict(observer_filter_hz=-1.0), "observer_filter_hz must be a number in (0, inf] Hz (0 or inf = off)"),
         (dict(rate_filter_hz=math.inf), "rate_filter_hz must be a number in (0, inf)"),
         (dict(rate_estimate="kalman"), "rate_estimate is 'kalman'; allowed: measured, filtered"),
         (dict(observer_gain=(10.0, 2000.0)), "observer_gain must be a finite number in [0, 1000]"),

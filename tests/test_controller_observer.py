@@ -55,7 +55,7 @@ def _scenario(**kw):
         failed_joints=[4, 6],
         target_offset_deg=[10, 10],
         disturbance=dict(amplitude_Nm=AMP, frequency_Hz=FREQ, phase_rad=PHASE, bias_Nm=BIAS),
-        params=dict(eta=1.5, observer_gain=KO),
+        params=dict(PAPER_LAW, eta=1.5, observer_gain=KO),
     )
     d.update(kw)
     return scenario_from_dict(d)
@@ -90,7 +90,7 @@ def test_estimate_converges_to_the_applied_disturbance(mode, task, failed):
         failed_joints=failed,
         duration_s=2.5,
         target_offset_deg=[10.0] * (len(failed) if task == 1 else 1),
-        params=dict(eta=1.5 if task == 1 else 0.3, observer_gain=KO),
+        params=dict(PAPER_LAW, eta=1.5 if task == 1 else 0.3, observer_gain=KO),
     )
     tr, r, base, _ = _run(sc)
     act = ~np.array(sc.free_swinging())
@@ -114,7 +114,9 @@ def test_estimate_converges_to_the_applied_disturbance(mode, task, failed):
 def test_bias_step_response_is_first_order_with_time_constant_one_over_gain():
     ko = 20.0
     sc = _scenario(
-        duration_s=0.5, disturbance=dict(amplitude_Nm=0.0, bias_Nm=BIAS), params=dict(eta=1.5, observer_gain=ko)
+        duration_s=0.5,
+        disturbance=dict(amplitude_Nm=0.0, bias_Nm=BIAS),
+        params=dict(PAPER_LAW, eta=1.5, observer_gain=ko),
     )
     tr, r, _, _ = _run(sc)
     act = ~np.array(sc.free_swinging()) & (np.asarray(BIAS) != 0.0)
@@ -140,9 +142,9 @@ def test_gain_zero_is_the_law_bit_for_bit(mode, task):
     gain 0 (whose torque was checked bit for bit against the law before the observer existed)."""
     failed = [4, 6] if task == 1 else [5]
     kw = dict(controller=mode, task=task, failed_joints=failed, duration_s=2.0, target_offset_deg=[10.0] * len(failed))
-    base = _scenario(params=dict(eta=1.5 if task == 1 else 0.3, observer_gain=0.0), **kw)
-    off = _scenario(params=dict(eta=1.5 if task == 1 else 0.3, observer_gain=0.0), **kw)
-    on = _scenario(params=dict(eta=1.5 if task == 1 else 0.3, observer_gain=KO), **kw)
+    base = _scenario(params=dict(PAPER_LAW, eta=1.5 if task == 1 else 0.3, observer_gain=0.0), **kw)
+    off = _scenario(params=dict(PAPER_LAW, eta=1.5 if task == 1 else 0.3, observer_gain=0.0), **kw)
+    on = _scenario(params=dict(PAPER_LAW, eta=1.5 if task == 1 else 0.3, observer_gain=KO), **kw)
     ref = run_inprocess(base)
     plant, ctrl = build_pair(off)
     _poison_observer_memory(ctrl)

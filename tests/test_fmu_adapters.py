@@ -189,3 +189,23 @@ def test_a_host_without_mujoco_gets_an_error_and_discards(kind):
     discards = [ln for ln in lines[2:] if ln.startswith(f"{int(Fmi2Status.discard)} ")]
     assert errors and all("'mujoco'" in ln and "cannot run" in ln for ln in errors), lines
     assert len(discards) == 1 and "'mujoco'" in discards[0], lines
+
+
+def test_the_controller_fmu_starts_are_the_controller_defaults():
+    """The FMU's defaults are the flight configuration: every parameter row's start value is
+    ControllerConfig's default (0 where the config's default is inf: the FMU's "off")."""
+    import dataclasses
+    import math
+
+    import controller_fmu.freeswing_controller as F
+    from controller_fmu import ControllerConfig
+
+    defaults = {f.name: f.default for f in dataclasses.fields(ControllerConfig)}
+    owned = {"mode", "model_file", "free_swinging", "target"}  # set by the FMU's own rows (the task)
+    for row in F._TABLE:
+        name, causality, start = row[0], row[3], row[8]
+        if causality != "parameter" or start is F._CFG or name in owned or name not in defaults:
+            continue
+        want = defaults[name]
+        want = 0.0 if isinstance(want, float) and math.isinf(want) else want
+        assert start == want, (name, start, want)

@@ -309,8 +309,21 @@ def test_wrong_type_access_is_logged_not_fatal(built):
 
 def test_tunable_target_changes_between_steps(built):
     """target[i] is tunable: a new value set between steps is the passive joint's new target
-    (the error output moves by exactly the change)."""
+    (the paper's step reference: the error output moves by exactly the change; the rate-limited
+    path, the default, carries the change along its progress p(t), about 0 three steps in)."""
     c = _controller(built)
+    try:
+        for k in range(3):
+            _step(c, k * 1e-3)
+        e_before = _get_reals(c, ["e[1]", "e[2]"])
+        t4 = float(_get_reals(c, ["target[4]"])[0])
+        _set_reals(c, {"target[4]": t4 + 0.1})
+        _step(c, 3e-3)
+        e_after = _get_reals(c, ["e[1]", "e[2]"])
+        assert abs(e_after[0] - e_before[0]) < 1e-6  # p(3 ms) of a 2 s cycloidal start: ~1e-9
+    finally:
+        c.close()
+    c = _controller(built, {"reference_profile": "step"})
     try:
         for k in range(3):
             _step(c, k * 1e-3)

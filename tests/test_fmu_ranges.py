@@ -48,6 +48,8 @@ def _context(kind: str, name: str, value) -> dict:
         return {"Q": _declared(kind, "Q")[1]}
     if name == "Q":  # P < Q: the smallest Q needs the smallest P
         return {"P": _declared(kind, "P")[0]}
+    if name == "joint_rate_limit" and value == 0.0:  # the rate-limited path needs a limit (0 = off)
+        return {"reference_profile": "step"}
     return {}
 
 

@@ -25,7 +25,9 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from controller_fmu.flight import PAPER_LAW
 from verification.harness.campaign import evaluate_point
+from verification.harness.hardware_dims import HARDWARE_DIMS
 from verification.harness.monitors import PASS, compile_criterion
 from verification.harness.overrides import with_params
 from verification.harness.requirements import PROFILE_DIMS, load_requirements
@@ -44,16 +46,28 @@ def budget(n_reduced: int) -> int:
     return n if (FULL or os.environ.get("HYPOTHESIS_PROFILE") == "discovery") else min(n, n_reduced)
 
 
-def envelope(uid: str, fixed: dict | None = None):
-    """Hypothesis strategy over the box of a requirement's envelope (``fixed``: dimensions held)."""
+def envelope(uid: str, fixed: dict | None = None, *, hardware: bool = True):
+    """Hypothesis strategy over the box of a requirement's envelope (``fixed``: dimensions held;
+    ``hardware=False``: without the hardware dimensions, for :func:`paper_arm`)."""
     env = REQS[uid].envelope
     fixed = fixed or {}
     return st.fixed_dictionaries(
         {
             k: (st.just(fixed[k]) if k in fixed else st.floats(lo, hi, allow_nan=False))
             for k, (lo, hi) in sorted(env.items())
+            if hardware or k not in HARDWARE_DIMS
         }
     )
+
+
+def paper_arm(req):
+    """The requirement's runs on the paper's arm with exact sensing and an ideal drive (its plan's
+    flight arm, hardware profile and hardware dimensions taken out): the paper's law is judged on
+    the arm the paper's law was written for."""
+    plan = req.plan
+    base = {k: v for k, v in plan.base.items() if k not in ("arm", "hardware")}
+    nominal = {k: v for k, v in plan.nominal.items() if k not in HARDWARE_DIMS}
+    return dataclasses.replace(req, plan=dataclasses.replace(plan, base=base, nominal=nominal))
 
 
 def pairs(uid: str):
@@ -133,8 +147,8 @@ SMOOTH_MODEL_ONLY = {
     "link_inertia_pct": 0.0,
     "link_mass_pct": 17.0,
 }
-#: the paper's law: the flight configuration without the disturbance observer
-PAPER = {"observer_gain": 0.0}
+#: the paper's law: the flight configuration without the disturbance observer and the flight features
+PAPER = {"observer_gain": 0.0, **PAPER_LAW}
 #: the envelope face without the study's disturbance level (every profile dimension at 0)
 ZERO_PROFILE = {k: 0.0 for k in PROFILE_DIMS}
 
@@ -170,12 +184,12 @@ def test_property_no_chattering(cosim, point, pair):
 
 @pytest.mark.req("CTL-SMOOTH-001")
 @settings(max_examples=budget(3))
-@given(point=envelope("CTL-SMOOTH-001"), pair=pairs("CTL-SMOOTH-001"))
+@given(point=envelope("CTL-SMOOTH-001", hardware=False), pair=pairs("CTL-SMOOTH-001"))
 @example(point=CORNER, pair=(1, "AFTSMC"))  # CTL-SMOOTH-001: the flight configuration's counterexamples ...
 @example(point=SMOOTH_CEX, pair=(1, "AFTSMC"))
 @example(point=SMOOTH_MODEL_ONLY, pair=(1, "AFTSMC"))  # ... under the paper's law (observer off)
 def test_property_paper_law_no_chattering(cosim, point, pair):
-    check(with_params(shortened("CTL-SMOOTH-001", 3.0), PAPER), point, pair, cosim)
+    check(with_params(paper_arm(shortened("CTL-SMOOTH-001", 3.0)), PAPER), point, pair, cosim)
 
 
 @pytest.mark.req("CTL-BASE-001")
@@ -227,7 +241,7 @@ def test_property_passive_joints_converge(cosim, point, pair):
 @pytest.mark.req("CTL-CONV-001")
 @pytest.mark.slow
 @settings(max_examples=budget(1))
-@given(point=envelope("CTL-CONV-001", ZERO_PROFILE), pair=pairs("CTL-CONV-001"))
+@given(point=envelope("CTL-CONV-001", ZERO_PROFILE, hardware=False), pair=pairs("CTL-CONV-001"))
 # CTL-CONV-001: falsify worst case of the paper's law (seed 0, budget 40; robustness -5.92 deg), also pinned
 # in the requirement; drawn on the envelope as it was then (no study-level profile)
 @example(point=CONV_CEX, pair=(2, "AFTSMC")).xfail(
@@ -237,7 +251,7 @@ def test_property_passive_joints_converge(cosim, point, pair):
     "settle under a slow 7.3 N.m disturbance",
 )
 def test_property_paper_law_passive_joints_converge(cosim, point, pair):
-    req = with_params(REQS["CTL-CONV-001"], PAPER)
+    req = with_params(paper_arm(REQS["CTL-CONV-001"]), PAPER)
     assert req.plan.params["observer_gain"] == 0.0
     r = check(req, point, pair, cosim)
     assert r.time_margin_s is not None and r.time_margin_s > 0
@@ -312,3 +326,12 @@ def test_budget_follows_the_environment(monkeypatch):
     monkeypatch.delenv("HYPOTHESIS_PROFILE")
     assert budget(1) == (n if FULL else min(n, 1))
     assert budget(n + 5) == n
+
+
+@pytest.mark.req("CTL-OBS-002")
+@settings(max_examples=budget(1))
+@given(point=envelope("CTL-OBS-002"), pair=pairs("CTL-OBS-002"))
+@example(point={}, pair=(1, "AFTSMC"))  # CTL-OBS-002: the nominal point is the corner (a = 0.28, 1 Hz)
+def test_property_estimate_through_the_flight_sensors(cosim, point, pair):
+    horizon = 3.0
+    check(shortened("CTL-OBS-002", horizon, T=horizon), point, pair, cosim)

@@ -25,14 +25,13 @@ TOML layout (every table and field optional except ``task`` and ``controller``):
     [uncertainty]                        # truth = nominal * (1 + pct/100)
     link_mass_pct    = 20.0              # one value for every body, or a list over bodies incl. base
     link_inertia_pct = 20.0
+    armature_pct     = 0.0               # truth armature = the arm's x (1 + pct/100)
 
     [disturbance]                        # on active joints: bias + amp sin(2 pi f t + phase)
     amplitude_Nm = 5.0                   # scalar or list over joints
     frequency_Hz = 0.2
     phase_rad    = 0.0
     bias_Nm      = 0.0
-
-    armature_pct     = 0.0               # truth armature = the arm's x (1 + pct/100)
 
     [arm]                                # the arm's drives (truth and the controller's nominal model)
     preset        = "flight"             # "paper" (no drive inertia, N = 1) | "flight" (docs/design.md §13.2)

@@ -14,6 +14,8 @@ FMUs' scalar variables (``q0[1]`` ...), typed by the FMU's modelDescription:
 
 from __future__ import annotations
 
+import math
+
 from ..errors import FreeswingInputError
 
 __all__ = ["MODES", "plant_parameters", "controller_parameters", "array_sizes"]
@@ -70,6 +72,10 @@ def _assign(out: dict, sizes: dict, name: str, value, where: str, *, slots=None)
         out[f"{name}[{i + 1}]"] = _cast(typ, v, name)
 
 
+#: plant fields whose inf (off) the FMU spells 0
+_PLANT_INF_IS_OFF = ("torque_bandwidth_hz", "rate_filter_hz")
+
+
 def plant_parameters(scenario, model_description) -> dict:
     """FMU variable name -> value for the plant FMU.
 
@@ -85,6 +91,8 @@ def plant_parameters(scenario, model_description) -> dict:
     for key, value in scenario.plant_kwargs(n_bodies).items():
         if key == "model_file":
             value = value or ""
+        elif key in _PLANT_INF_IS_OFF and value == math.inf:
+            value = 0.0  # the FMU's "off" (its parameters are finite)
         _assign(out, sizes, key, value, where)
     return out
 
@@ -129,6 +137,8 @@ def controller_parameters(scenario, model_description) -> dict:
             value = value or ""
         elif key == "theta_max" and value is None:
             value = 0.0
+        elif key == "observer_filter_hz" and value == math.inf:
+            value = 0.0  # the FMU's "off" (its parameters are finite)
         if key in _PER_CHANNEL:
             _assign(out, sizes, key, value, where, slots=slots)
         else:
