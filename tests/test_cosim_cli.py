@@ -48,7 +48,11 @@ def test_simulate_of_a_diverging_system_is_exit_4_with_its_outputs(built, tmp_pa
     run ends there, the outputs are written and the exit code is the divergence code (not 2)."""
     sc = tmp_path / "s.toml"
     sc.write_text(
-        SCENARIO.replace("eta = 0.3", "eta = 0.3\ntau_max = 1e300\nk = 1e12").replace("0.3\nfailed", "0.05\nfailed")
+        SCENARIO.replace(
+            "eta = 0.3",
+            'eta = 0.3\ntau_max = 1e300\nk = 1e12\nreference_profile = "step"\njoint_rate_limit = 0.0\n'
+            'observer_rate_limit = 0.0\nobserver_filter_hz = 0.0\nangle_estimate = "measured"',
+        ).replace("0.3\nfailed", "0.05\nfailed")
     )
     out = tmp_path / "run"
     assert main(["simulate", str(sc), "--out", str(out), "--fmu-dir", str(built.directory)]) == EXIT_DIVERGED == 4

@@ -342,10 +342,18 @@ status = "approved"
   tasks = ["regulate-two-passive"]
   controllers = ["AFTSMC"]
   duration_s = 0.3
-  params = { eta = 0.3, observer_gain = 0.0, reference_profile = "step", joint_rate_limit = 0.0, observer_rate_limit = 0.0, observer_filter_hz = 0.0, angle_estimate = "measured" }   # the paper's law (the flight features off): the flight observer rejects the constant torque
   base = { disturbance = { frequency_Hz = 0.0, phase_rad = 1.5707963267948966 } }
   samples = 1
   quick_samples = 1
+    # the paper's law (observer and flight features off): the flight observer rejects the constant torque
+    [req.scenarios.params]
+    eta = 0.3
+    observer_gain = 0.0
+    reference_profile = "step"
+    joint_rate_limit = 0.0
+    observer_rate_limit = 0.0
+    observer_filter_hz = 0.0
+    angle_estimate = "measured"
 """
 
 
