@@ -19,7 +19,6 @@ from .flight import (
     ESTIMATE_RATE_LIMIT,
     FLIGHT_ARMATURE_KGM2,
     JOINT_RATE_LIMIT,
-    OBSERVER_FILTER_HZ,
     PATH_ACCEL_S,
     RATE_SERVO_GAIN,
 )
@@ -154,9 +153,7 @@ class ControllerConfig:
         ``|r_a,k - r_a,(k-1)| <= R h``, starting at 0 (the soft start); ``tau_dist_hat`` stays r.
         ``R = 4 beta HF_max / W`` (beta = 1/2; docs/design.md §13.4).
     observer_filter_hz : float
-        Corner of a first-order filter on r before the rate limit, Hz (> 0; inf = off; default
-        :data:`controller_fmu.flight.OBSERVER_FILTER_HZ`, K_O / (2 pi) = 10 Hz; the reported
-        ``tau_dist_hat`` is then the filtered residual),
+        Corner of a first-order filter on r before the rate limit, Hz (> 0; 0 or inf = off, default),
         sampled exactly (pole ``exp(-2 pi f h)``): with the observer's own lag a second-order
         estimate chain (docs/design.md §13.5 rule 2). :mod:`controller_fmu.estimate`.
     rate_estimate : {"measured", "filtered"}
@@ -240,7 +237,7 @@ class ControllerConfig:
     lqr_r: float = 1.0
     observer_gain: object = FLIGHT_GAIN
     observer_rate_limit: float = ESTIMATE_RATE_LIMIT
-    observer_filter_hz: float = OBSERVER_FILTER_HZ
+    observer_filter_hz: float = math.inf
     rate_estimate: str = "measured"
     rate_filter_hz: float = 50.0
     angle_estimate: str = "fused"

@@ -16,7 +16,6 @@ import math
 
 from ._vendor.arm import FLIGHT_ARMATURE_KGM2
 from .estimate import fusion_corner_rule
-from .observer import FLIGHT_GAIN
 
 __all__ = [
     "FLIGHT_ARMATURE_KGM2",
@@ -26,7 +25,6 @@ __all__ = [
     "PATH_ACCEL_S",
     "ANGLE_FILTER_HZ",
     "RATE_SERVO_GAIN",
-    "OBSERVER_FILTER_HZ",
     "PAPER_LAW",
 ]
 
@@ -66,12 +64,8 @@ ANGLE_FILTER_HZ = round(fusion_corner_rule(_SIGMA_Q, _SIGMA_R, 1e-3), 3)
 #: pass it (0.069826 rad/s on the study's task 1 at the "nominal" profile)
 _TAU_LAG = 2e-3 + 2.0 / (2.0 * math.pi * 100.0)
 RATE_SERVO_GAIN = round(1.0 / (10.0 * _TAU_LAG), 1)
-#: corner of the filter on the observer's residual, Hz: the second-order chain of docs/design.md §13.5
-#: rule 2 (the filter at the observer's own corner, K_O / (2 pi) = 10 Hz), which rolls the differenced
-#: rate noise off as K^2 / w^2; the reported estimate tau_dist_hat is the filtered residual
-OBSERVER_FILTER_HZ = round(FLIGHT_GAIN / (2.0 * math.pi), 6)
 #: the parameters that switch the flight features off (the paper's step reference, no joint-rate
-#: limit, the observer's residual applied and reported as it is, the measured angles); armature and observer gain
+#: limit, the observer's residual applied as it is, the measured angles); armature and observer gain
 #: are the caller's (the arm's and the study's)
 PAPER_LAW = {
     "reference_profile": "step",

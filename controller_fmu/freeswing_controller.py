@@ -71,6 +71,7 @@ from pythonfmu.enums import Fmi2Status
 
 # stdlib + pythonfmu: importable whatever the host's Python lacks ("import controller_fmu" is lazy)
 from controller_fmu._vendor import fmuguard as _fmuguard
+from controller_fmu._vendor.arm import FLIGHT_ARMATURE_KGM2
 
 _fmuguard.balance_find_class(globals(), locals())  # (pythonfmu's findClass drops one)
 
@@ -84,7 +85,6 @@ try:
     from controller_fmu._vendor.slave import INF as _INF
     from controller_fmu._vendor.slave import POSITIVE_MIN as _POS
     from controller_fmu._vendor.slave import all_finite, expand_table
-    from controller_fmu.flight import FLIGHT_ARMATURE_KGM2, OBSERVER_FILTER_HZ
     from controller_fmu.input_hold import InputHold
 
     # Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs
@@ -704,8 +704,8 @@ _TABLE = (
         "Hz",
         0.0,
         _INF,
-        OBSERVER_FILTER_HZ,
-        "corner of a first-order filter on the observer's residual, applied and reported (0 = off)",
+        0.0,
+        "corner of a first-order filter on the applied disturbance estimate (0 = off)",
     ),
     (
         "rate_estimate",

@@ -70,8 +70,7 @@ and its stability bound ``K_O h <= 1``): at each advancing step
 its active-joint part (the applied estimate: r itself, or r_a of :func:`_applied_update`, filtered
 and rate-limited, when ``F_BA > 0`` or ``F_RLIM > 0``) is subtracted from the torque before the
 clip; the clipped torque is the next step's tau_app; the reported estimate (``tau_dist_hat``,
-``base_wrench_hat``) is the filtered residual r_2 when ``F_BA > 0`` (the second-order chain's
-estimate), else r. With ``K_O = 0`` none of it runs (the torque is the law's, bit for bit).
+``base_wrench_hat``) is r. With ``K_O = 0`` none of it runs (the torque is the law's, bit for bit).
 Rate estimate (``F_RATE = 1``, :func:`rate_filter`): the law and the observer see first-order
 filtered joint rates (the nominal c(q, nu) too); angle fusion (``F_LQ > 0``): they see the
 measured angles fused with the integrated rates (the nominal M(q) too).
@@ -718,13 +717,12 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
         if ko > 0.0 and advance:
             st[o_r + 3 * nv + 6 + ja] = v  # tau_app of the coming step
     out[n + 5 * m] = nsat
-    if ko > 0.0:  # the reported estimate: r, or the chain's filtered r_2 when it is filtered
+    if ko > 0.0:
         o_dist = o_th + na
-        o_rep = o_r + 4 * nv + nv * nv if fp[F_BA] > 0.0 else o_r
         for i in range(n):
-            out[o_dist + i] = st[o_rep + 6 + i]
+            out[o_dist + i] = st[o_r + 6 + i]
         for i in range(6):
-            out[o_dist + n + i] = st[o_rep + i]
+            out[o_dist + n + i] = st[o_r + i]
     # adaptation (forward Euler over the coming control step) with projection |theta| <= theta_max
     if advance and mode == MODE_AFTSMC and not holding:
         for j in range(m):

@@ -169,9 +169,8 @@ def _closed_loop(ctrl, steps, observer_ref=None, applied_ref=None, rate_ref=None
             r_ref = observer_ref.update(M, c, np.concatenate([v, w, qd_used]))
             observer_ref.applied(np.concatenate([np.zeros(6), tau]))
             ra_ref = applied_ref.update(r_ref)
-            # the reported estimate: the filtered residual r_2 when the chain filters, else r
-            rep_ref = applied_ref.r2 if applied_ref.b > 0.0 else r_ref
-            worst["r"] = max(worst["r"], np.abs(r - rep_ref).max() / (1 + np.abs(rep_ref).max()))
+            # the reported estimate is r; the applied one r_a
+            worst["r"] = max(worst["r"], np.abs(r - r_ref).max() / (1 + np.abs(r_ref).max()))
             worst["ra"] = max(worst["ra"], np.abs(ra - ra_ref).max() / (1 + np.abs(ra_ref).max()))
         rs.append(r)
         ras.append(ra)

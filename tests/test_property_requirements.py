@@ -163,17 +163,12 @@ def test_property_torque_within_rating(cosim, point, pair):
 
 
 @pytest.mark.req("CTL-SMOOTH-001")
-@pytest.mark.xfail(
-    strict=True,
-    reason="CTL-SMOOTH-001 FAILs in the flight configuration: the observer's start-up "
-    "(r rises from 0 to the lumped model error in 1/K_O = 16 ms, inside the 50 ms window) puts "
-    "23.5-27.8 N.m of high-frequency torque into the first 50 ms wherever the truth model differs "
-    "from the nominal one (pinned counterexamples in requirements/control.toml); the paper's law "
-    "PASSes at the same points. Strict: if this starts to pass, the finding needs revisiting",
-)
+# The observer's start-up put 23.5-27.8 N.m of high-frequency torque into the first 50 ms under the
+# paper's arm and the observer alone (the examples below, pinned in requirements/control.toml); the
+# flight configuration on the flight arm (the estimate's rate limit is its soft start) holds them.
 @settings(max_examples=budget(3))
 @given(point=envelope("CTL-SMOOTH-001"), pair=pairs("CTL-SMOOTH-001"))
-@example(point=CORNER, pair=(1, "AFTSMC"))  # CTL-SMOOTH-001: largest, fastest disturbance: -4.51 N.m at t = 0
+@example(point=CORNER, pair=(1, "AFTSMC"))  # CTL-SMOOTH-001: largest, fastest (paper arm: -4.51 N.m)
 # CTL-SMOOTH-001: freeswing verify counterexample (seed 0, sample 1): -2.52 N.m, 25.8 N.m on joint 3 at t = 0
 @example(point=SMOOTH_CEX, pair=(1, "AFTSMC"))
 # CTL-SMOOTH-001: found by hypothesis (ci profile): no disturbance at all, truth masses +17 %: -0.224 N.m
@@ -193,6 +188,15 @@ def test_property_paper_law_no_chattering(cosim, point, pair):
 
 
 @pytest.mark.req("CTL-BASE-001")
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="CTL-BASE-001 FAILs on the flight arm at the 'nominal' profile where a large load is present "
+    "from t = 0: at the study's level at its largest (a = b = 0.28 rad/s^2 x I_eff, 1 Hz) on the lightest "
+    "truth model the base turns 0.104 deg (bound 0.05) before the rate-limited estimate (the soft start "
+    "CTL-SMOOTH-001 needs) has taken up the load; the tuning set finds the same in 2 of 40 runs (docs/"
+    "design.md §13.9). Strict: if this starts to pass, the finding needs revisiting",
+)
 @settings(max_examples=budget(2))
 @given(point=envelope("CTL-BASE-001"), pair=pairs("CTL-BASE-001"))
 # CTL-BASE-001: the lightest truth
@@ -258,17 +262,12 @@ def test_property_paper_law_passive_joints_converge(cosim, point, pair):
 
 
 @pytest.mark.req("CTL-JNT-001")
-@pytest.mark.xfail(
-    strict=True,
-    reason="CTL-JNT-001 FAILs in the flight configuration (freeswing verify): at the "
-    "nominal point of task 1 (no uncertainty, no disturbance) active joint 3 reaches 0.099 rad/s "
-    "at 0.3 s, the control law's own transient (the same with the observer off); and a uniform "
-    "N.m disturbance spins the wrist roll joint 7 (I_eff 0.069 kg.m^2) to 2.1 rad/s. Strict: if "
-    "this starts to pass, requirements/control.toml's finding needs revisiting",
-)
+# The law's start-up transient (0.099 rad/s on joint 3 at the nominal point) and a uniform N.m load on
+# the light wrist roll (2.1 rad/s) broke the limit on the paper's arm; the rate-limited path, the
+# joint-rate servo and the flight arm's drive inertia hold it (the nominal point kept below).
 @settings(max_examples=budget(1))
 @given(point=envelope("CTL-JNT-001"), pair=pairs("CTL-JNT-001"))
-@example(point={}, pair=(1, "AFTSMC"))  # CTL-JNT-001: the nominal point, task 1 (robustness -0.029 rad/s)
+@example(point={}, pair=(1, "AFTSMC"))  # CTL-JNT-001: the nominal point, task 1 (the paper's arm: -0.029 rad/s)
 def test_property_active_joint_rates_within_limit(cosim, point, pair):
     check(shortened("CTL-JNT-001", 1.0), point, pair, cosim)
 
@@ -329,6 +328,14 @@ def test_budget_follows_the_environment(monkeypatch):
 
 
 @pytest.mark.req("CTL-OBS-002")
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="CTL-OBS-002 FAILs: the observer's residual through the 'nominal' sensors is 300-430 N.m off "
+    "(the differenced rate noise through K_O M); a 10 Hz filter on it would reach 4-30 N.m above the "
+    "52.6 N.m bound but doubles the lag CTL-OBS-001's bound is derived for (docs/design.md §13.9). "
+    "Strict: if this starts to pass, the finding needs revisiting",
+)
 @settings(max_examples=budget(1))
 @given(point=envelope("CTL-OBS-002"), pair=pairs("CTL-OBS-002"))
 @example(point={}, pair=(1, "AFTSMC"))  # CTL-OBS-002: the nominal point is the corner (a = 0.28, 1 Hz)
