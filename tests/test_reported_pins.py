@@ -78,3 +78,11 @@ def test_bad_reported_points_are_named(tmp_path, reported, msg):
     with pytest.raises(RequirementsError) as ei:
         _load(tmp_path, reported)
     assert msg in str(ei.value)
+
+
+def test_a_reported_point_prints_its_profile_by_name():
+    from verification.harness.report import _point_text
+
+    assert _point_text({"hardware_profile": "pessimistic", "link_mass_pct": 1.23456}) == (
+        "hardware_profile=pessimistic, link_mass_pct=1.235"
+    )

@@ -106,10 +106,16 @@ def _fmt_margin(o) -> str:
     return "—"
 
 
+def _point_value(v) -> str:
+    """One envelope point's value as text (a number to 4 digits; a name, such as a reported
+    point's ``hardware_profile``, as it is)."""
+    return v if isinstance(v, str) else _g(v, 4)
+
+
 def _point_text(point: dict) -> str:
     parts = []
     for k, v in sorted(point.items()):
-        parts.append(f"{k}={_g(v, 4)}")
+        parts.append(f"{k}={_point_value(v)}")
     return ", ".join(parts) or "nominal"
 
 
@@ -252,7 +258,7 @@ def _plot(req, o, path: Path) -> bool:
     if res.get("first_violation_s") is not None:
         lines.append(("first violation", f"{_g(res['first_violation_s'])} s"))
     for k, v in sorted(w.point.items()):
-        lines.append((k, _g(v, 4)))
+        lines.append((k, _point_value(v)))
     ax.text(
         0.0,
         1.0,
