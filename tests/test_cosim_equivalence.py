@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from fmu_fixtures import built, short_scenario
 
+from controller_fmu.flight import PAPER_LAW
 from verification.cosim.inprocess import run_inprocess
 from verification.cosim.master import CosimInitError, run_cosim
 from verification.errors import FreeswingInputError
@@ -58,7 +59,8 @@ def test_cosim_equals_inprocess(built, scenario):
 
 
 def test_jacobi_scheme_delays_the_torque_by_one_step(built):
-    sc = short_scenario(0.3)
+    # the paper's step reference: the first command is not 0 (the rate-limited path starts at rest)
+    sc = short_scenario(0.3, params={"eta": 0.3, **PAPER_LAW})
     gs = run_cosim(sc, fmus=_fmus(built))
     ja = run_cosim(sc, fmus=_fmus(built), scheme="jacobi")
     # Jacobi: the plant's first step has zero command (only the disturbance, 0 at t = 0)
@@ -93,7 +95,7 @@ def test_rejected_parameters_stop_with_the_fmu_reason(built):
 def test_discard_during_stepping_ends_the_trace_with_the_reason(built):
     """A diverging plant (a huge step on a stiff setting) is discarded: the run stops there, the
     trace keeps the good samples and names the FMU, the call, the time and the logged reason."""
-    sc = short_scenario(1.0, name="diverge", params={"eta": 0.3, "tau_max": 1e300, "k": 1e12})
+    sc = short_scenario(1.0, name="diverge", params={"eta": 0.3, "tau_max": 1e300, "k": 1e12, **PAPER_LAW})
     tr = run_cosim(sc, fmus=_fmus(built))
     assert tr.meta["status"] != "ok"
     assert tr.meta["status"].startswith("discard:")
@@ -116,7 +118,7 @@ def test_compiled_master_equals_the_profiled_python_master(built, scheme):
 
 
 def test_compiled_master_stops_like_the_python_master_on_discard(built):
-    sc = short_scenario(1.0, name="diverge", params={"eta": 0.3, "tau_max": 1e300, "k": 1e12})
+    sc = short_scenario(1.0, name="diverge", params={"eta": 0.3, "tau_max": 1e300, "k": 1e12, **PAPER_LAW})
     fast = run_cosim(sc, fmus=_fmus(built))
     slow = run_cosim(sc, fmus=_fmus(built), profile={})
     assert fast.meta["status"] == slow.meta["status"] and len(fast.t) == len(slow.t)

@@ -43,6 +43,9 @@ def test_controller_fmu_regulates_a_hand_written_mujoco_plant(built):
                 "eta[2]": 1.5,
                 "target[4]": float(target[0]),
                 "target[6]": float(target[1]),
+                # this plant has no drives: its arm's armature is 0 (the FMU's default is the
+                # flight arm's 100 kg.m^2, which on a 0.05 kg.m^2 wrist would be a 2000x model error)
+                **{f"armature[{i}]": 0.0 for i in range(1, 8)},
             }
         )
         names = (
