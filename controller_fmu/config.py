@@ -21,6 +21,7 @@ from .flight import (
     JOINT_RATE_LIMIT,
     PATH_ACCEL_S,
     RATE_SERVO_GAIN,
+    RATE_SERVO_RESERVE,
 )
 from .observer import FLIGHT_GAIN, check_gain
 
@@ -194,6 +195,10 @@ class ControllerConfig:
         ``k_w (+-limit - theta_dot)``; 0 = the one-step bound ``k_w = 1 / h``. Default
         :data:`controller_fmu.flight.RATE_SERVO_GAIN` (19.3 1/s: a tenth of the inverse lag of the
         "nominal" sensing and torque chain).
+    rate_servo_reserve : float
+        Fraction of ``joint_rate_limit`` the servo keeps in reserve, in [0, 0.5]: it holds the
+        measured rate to ``(1 - reserve) limit``. Default
+        :data:`controller_fmu.flight.RATE_SERVO_RESERVE` (0.05).
     rate_margin : float
         Fraction of ``joint_rate_limit`` the rate-limited path plans for, in (0, 1], default 0.8
         (the rest is the reserve of the sliding law and the disturbance).
@@ -246,6 +251,7 @@ class ControllerConfig:
     reference_profile: str = "rate-limited"
     joint_rate_limit: float = JOINT_RATE_LIMIT
     rate_servo_gain: float = RATE_SERVO_GAIN
+    rate_servo_reserve: float = RATE_SERVO_RESERVE
     rate_margin: float = 0.8
     path_accel_s: float = PATH_ACCEL_S
     sigma_feasible: float = 0.05
@@ -373,6 +379,7 @@ class ControllerConfig:
         for name, lo, hi, lo_open in (
             ("joint_rate_limit", 0.0, math.inf, False),
             ("rate_servo_gain", 0.0, math.inf, False),
+            ("rate_servo_reserve", 0.0, 0.5, False),
             ("rate_margin", 0.0, 1.0, True),
             ("path_accel_s", 0.0, math.inf, True),
             ("sigma_feasible", 0.0, math.inf, False),

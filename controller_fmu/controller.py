@@ -386,6 +386,7 @@ class SwingFailureController:
         float_params[K.F_PROF] = REFERENCE_PROFILES.index(cfg.reference_profile)
         float_params[K.F_WLIM] = cfg.joint_rate_limit
         float_params[K.F_WGAIN] = cfg.rate_servo_gain
+        float_params[K.F_WRES] = cfg.rate_servo_reserve
         float_params[K.F_VMARG] = cfg.rate_margin
         float_params[K.F_TACC] = cfg.path_accel_s
         float_params[K.F_SIGF] = cfg.sigma_feasible

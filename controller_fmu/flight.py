@@ -25,6 +25,7 @@ __all__ = [
     "PATH_ACCEL_S",
     "ANGLE_FILTER_HZ",
     "RATE_SERVO_GAIN",
+    "RATE_SERVO_RESERVE",
     "PAPER_LAW",
 ]
 
@@ -64,6 +65,11 @@ ANGLE_FILTER_HZ = round(fusion_corner_rule(_SIGMA_Q, _SIGMA_R, 1e-3), 3)
 #: pass it (0.069826 rad/s on the study's task 1 at the "nominal" profile)
 _TAU_LAG = 2e-3 + 2.0 / (2.0 * math.pi * 100.0)
 RATE_SERVO_GAIN = round(1.0 / (10.0 * _TAU_LAG), 1)
+#: reserve of the joint-rate servo, a fraction of the limit: the servo holds the measured rate to
+#: ``(1 - reserve) limit``. On the study's task 1 at the "nominal" profile the true rate ran 0.0017 rad/s
+#: (2.4 % of the limit) above the servo's target (the resolver's filter, the latency and the
+#: acceleration the servo does not command: the uncancelled disturbance); twice that, 5 %
+RATE_SERVO_RESERVE = 0.05
 #: the parameters that switch the flight features off (the paper's step reference, no joint-rate
 #: limit, the observer's residual applied as it is, the measured angles); armature and observer gain
 #: are the caller's (the arm's and the study's)

@@ -37,15 +37,9 @@ produces (``|base_quat|`` = 0): until the first valid measurement such an all-ze
 skipped with a warning and the outputs hold their start values (zero torque). After that, an
 invalid measurement is a Discard, with one exception:
 
-* a short dropout: a non-finite value on a measured input channel (``q[i]``, ``qd[i]``,
-  ``base_quat[k]``, ``base_omega[k]``, ``base_vel[k]``) takes that channel's last valid value, for at
-  most :func:`controller_fmu.input_hold.hold_steps` consecutive steps (10 ms worth, at least one);
-  the first step of each such dropout logs one Warning naming the channel and the time, and the
-  torque is computed from the held value (bounded by ``tau_max`` as always). A longer run of
-  non-finite values on a channel, or one in the first sampled step (no valid value to hold), is a
-  Discard as before. The variable array keeps what the master set (a held value is used, never
-  written back). The hold (the last valid inputs and each channel's count) is adapter state;
-  the FMU declares no get/set FMU state.
+* a short dropout: a non-finite measured input takes that channel's last valid value for at most
+  10 ms, with one Warning naming the channel and the time; a longer one, or one in the first
+  sampled step, is a Discard (:mod:`controller_fmu.input_hold` states the rule).
 Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system
 sends, e.g. the plant's ``failed[i]``); their values at exitInitializationMode are the initial
 passive set (start: the paper's task 1, joints 4 and 6). A joint whose input turns true joins the
@@ -644,6 +638,18 @@ _TABLE = (
         _INF,
         _CFG,
         "gain of the joint-rate servo (0 = the one-step bound)",
+    ),
+    (
+        "rate_servo_reserve",
+        "Real",
+        None,
+        "parameter",
+        "fixed",
+        "1",
+        0.0,
+        0.5,
+        _CFG,
+        "fraction of joint_rate_limit the joint-rate servo keeps in reserve",
     ),
     (
         "rate_margin",

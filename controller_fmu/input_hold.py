@@ -4,7 +4,11 @@ A non-finite value on a measured input channel (``q[i]``, ``qd[i]``, ``base_quat
 ``base_omega[k]``, ``base_vel[k]``) takes that channel's last valid value for at most
 :func:`hold_steps` consecutive steps (:data:`HOLD_MAX_S` worth, at least one); a longer run is
 refused. :class:`InputHold` keeps the last valid inputs and each channel's count of consecutive
-non-finite steps; the FMU adapter (``freeswing_controller``) logs and discards.
+non-finite steps; the FMU adapter (``freeswing_controller``) logs one Warning per dropout (channel and
+time), computes the torque from the held value (bounded by ``tau_max`` as always) and discards a
+longer run or one in the first sampled step (no valid value to hold). The variable array keeps what
+the master set (a held value is used, never written back); the hold is adapter state, and the FMU
+declares no get/set FMU state.
 """
 
 from __future__ import annotations

@@ -50,7 +50,8 @@ the same angle). The duration is ``1 / v + t_a`` (``2 t_a`` at ``v = 1 / t_a`` i
 short to cruise).
 
 Joint-rate servo (``F_WLIM > 0``): after step 5 each active acceleration is bounded to
-``k_w [-limit - theta_dot_i, limit - theta_dot_i]`` (``k_w = F_WGAIN`` 1/s, or ``1 / h`` when it is 0:
+``k_w [-w_s - theta_dot_i, w_s - theta_dot_i]`` with ``w_s = limit (1 - F_WRES)`` (the limit less a
+reserve for the measured rate's error) and ``k_w = F_WGAIN`` 1/s (or ``1 / h`` when it is 0:
 then ``theta_dot_i + h theta_dd_i`` stays within the limit in one step; a smaller k_w approaches the
 limit exponentially, so a lagged rate measurement does not carry the joint past it; see
 :class:`controller_fmu.SwingFailureController`).
@@ -128,6 +129,7 @@ from .layout import (
     F_VMARG,
     F_WGAIN,
     F_WLIM,
+    F_WRES,
     I_HDR,
     I_M,
     I_MODE,
@@ -666,10 +668,11 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
     wlim = fp[F_WLIM]
     if wlim > 0.0:  # joint-rate servo: theta_dd within k_w [-limit - theta_dot, limit - theta_dot]
         kw = fp[F_WGAIN] if fp[F_WGAIN] > 0.0 else 1.0 / fp[F_H]
+        ws = wlim * (1.0 - fp[F_WRES])  # the servo's target: the limit less its reserve
         for c in range(na):
             qdc = meas[i_qd + ip[o_act + c]]
-            hi = (wlim - qdc) * kw
-            lo = (-wlim - qdc) * kw
+            hi = (ws - qdc) * kw
+            lo = (-ws - qdc) * kw
             if thdd[c] > hi:
                 thdd[c] = hi
             elif thdd[c] < lo:

@@ -49,6 +49,7 @@ __all__ = [
     "F_BR",
     "F_LQ",
     "F_WGAIN",
+    "F_WRES",
     "N_F",
     "C_ALPHA",
     "C_ALPHAR",
@@ -106,8 +107,9 @@ I_N, I_NV, I_NU, I_NA, I_NP, I_M, I_TASK, I_MODE, I_HDR = range(9)
     F_BR,
     F_LQ,
     F_WGAIN,
+    F_WRES,
     N_F,
-) = range(24)
+) = range(25)
 # per-channel rows of ch
 (C_ALPHA, C_ALPHAR, C_K, C_ETA, C_INVB, C_KP, C_KD, C_INVS, C_INVSD, C_GDT, C_TMAX, C_TARGET, C_Y0, N_CH) = range(14)
 # state header of st
