@@ -66,7 +66,7 @@ import numpy as np
 from plant._vendor.arm import FLIGHT_ARMATURE_KGM2, FLIGHT_GEAR_RATIO
 
 from .errors import FreeswingInputError
-from .scenario_check import MAX_TRACE_BYTES, check_scenario
+from .scenario_check import HARDWARE_FIELDS, MAX_TRACE_BYTES, check_scenario
 
 __all__ = [
     "Scenario",
@@ -117,31 +117,8 @@ _ARM_FIELDS = {"preset", "armature_kgm2", "gear_ratio"}
 #: arm preset -> (armature kg.m^2, gear ratio) of every joint: the paper's arm has no drive inertia
 ARM_PRESETS = {"paper": (0.0, 1.0), "flight": (FLIGHT_ARMATURE_KGM2, FLIGHT_GEAR_RATIO)}
 _DIST_FIELDS = {"amplitude_Nm", "frequency_Hz", "phase_rad", "bias_Nm"}
-#: the [hardware] table's keys: plant.PlantConfig's sensing fields of the same names
-_HW_FIELDS = {
-    "hardware_profile",
-    "resolver_bits",
-    "rate_filter_hz",
-    "encoder_resolution",
-    "encoder_noise",
-    "rate_resolution",
-    "rate_noise",
-    "base_att_noise",
-    "gyro_noise",
-    "gyro_bias",
-    "latency_steps",
-    "dropout_channel",
-    "dropout_start",
-    "dropout_end",
-    "detection_latency",
-    "noise_seed",
-    "torque_bandwidth_hz",
-    "friction_coulomb",
-    "friction_static",
-    "friction_viscous",
-    "ripple_fraction",
-    "ripple_periods_per_rev",
-}
+#: the [hardware] table's keys: plant.PlantConfig's sensing and drive fields of the same names
+_HW_FIELDS = set(HARDWARE_FIELDS)
 #: [hardware] keys that take one value or one per joint
 _HW_PER_JOINT = ("friction_coulomb", "friction_static", "friction_viscous")
 

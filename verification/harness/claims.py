@@ -24,13 +24,13 @@ of a claim table; :func:`sample` draws run ``index`` from ``SeedSequence([seed, 
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from ..errors import FreeswingInputError
+from .fingerprints import canonical_sha256
 from .statistics import TESTS, make_test
 
 __all__ = [
@@ -354,19 +354,8 @@ def sample(claim: Claim, envelope: dict, seed: int, index: int, *, stream: tuple
     return out
 
 
-def _canon(obj):
-    if isinstance(obj, dict):
-        return {str(k): _canon(v) for k, v in sorted(obj.items())}
-    if isinstance(obj, (list, tuple)):
-        return [_canon(v) for v in obj]
-    if isinstance(obj, float):
-        return repr(obj)
-    return obj
-
-
 def claim_fingerprint(claim: Claim) -> str:
     """sha256 (hex) of the claim's canonical JSON: every field, every distribution with its box and reason."""
     d = asdict(claim)
     d["distribution"] = {name: asdict(dist) for name, dist in claim.distribution}
-    text = json.dumps(_canon(d), sort_keys=True, separators=(",", ":"), ensure_ascii=True)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return canonical_sha256(d)

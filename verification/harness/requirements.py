@@ -47,7 +47,6 @@ the error raised names the first one in one line
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import re
@@ -60,6 +59,7 @@ from plant.hardware import PROFILE_NAMES
 from ..errors import FreeswingInputError
 from ..scenario import CONTROLLERS, TASK_NAMES, scenario_from_dict
 from .checks import CHECKS
+from .fingerprints import canonical_sha256
 from .hardware_dims import HARDWARE_DIMS, hardware_fields
 from .monitors import Criterion, CriterionError, compile_criterion
 
@@ -310,22 +310,9 @@ class RequirementSet:
 
 
 # ---------------------------------------------------------------------------- helpers
-def _canon(obj):
-    if isinstance(obj, dict):
-        return {str(k): _canon(v) for k, v in sorted(obj.items())}
-    if isinstance(obj, (list, tuple)):
-        return [_canon(v) for v in obj]
-    if isinstance(obj, float):
-        return repr(obj)
-    if isinstance(obj, (str, int, bool)) or obj is None:
-        return obj
-    return str(obj)
-
-
 def fingerprint(raw: dict) -> str:
     """sha256 of the canonical content of one requirement table (hex)."""
-    text = json.dumps(_canon(raw), sort_keys=True, separators=(",", ":"), ensure_ascii=True)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return canonical_sha256(raw)
 
 
 def _isnum(v) -> bool:
