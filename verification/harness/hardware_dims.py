@@ -12,7 +12,9 @@ dimension                     unit      nominal .. ideal    ``[hardware]`` field
 ``latency_steps``             steps     2 .. 0              ``latency_steps`` (integer: the sample rounded)
 ``torque_loop_lag_ms``        ms        1.59 .. 0           ``torque_bandwidth_hz = 1 / (2 pi lag)`` (0: inf)
 ``friction_fraction``         1         0.05 .. 0           ``friction_coulomb = f R``, ``friction_static =
-                                                            1.2 f R``, ``friction_viscous = f R / w_max``
+                                                            s f R`` (s = 1.2, the "nominal" profile's
+                                                            stiction ratio), ``friction_viscous = f R /
+                                                            w_max``
 ``ripple_fraction``           1         0.01 .. 0           ``ripple_fraction``
 ``base_sensing_fraction``     1         1 .. 0              the nominal ``base_att_noise``, ``gyro_noise``,
                                                             ``gyro_bias`` times the fraction
@@ -54,7 +56,9 @@ def hardware_fields(dims: dict, step_size: float = 1e-3) -> dict:
     dict of str -> value
         ``plant.PlantConfig`` field names -> SI values.
     """
-    from plant.hardware import JOINT_RATE_LIMIT, TORQUE_RATING_NM, profile_fields
+    from plant.hardware import JOINT_RATE_LIMIT, PROFILES, TORQUE_RATING_NM, profile_fields
+
+    stiction = PROFILES["nominal"]["friction_static_ratio"]  # the far corner's stiction ratio
 
     out: dict = {}
     for dim, v in sorted(dims.items()):
@@ -65,7 +69,7 @@ def hardware_fields(dims: dict, step_size: float = 1e-3) -> dict:
         elif dim == "friction_fraction":
             fc = float(v) * TORQUE_RATING_NM
             out["friction_coulomb"] = fc
-            out["friction_static"] = 1.2 * fc
+            out["friction_static"] = stiction * fc
             out["friction_viscous"] = fc / JOINT_RATE_LIMIT
         elif dim == "ripple_fraction":
             out["ripple_fraction"] = float(v)
