@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu.flight import PAPER_LAW
@@ -11,8 +12,6 @@ from controller_fmu.flight import PAPER_LAW
 Q0 = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
 FS1 = (False, False, False, True, False, True, False)  # joints 4 and 6 passive
 FS2 = (False, False, False, False, True, False, False)  # joint 5 passive
-#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
-PAPER = dict(PAPER_LAW, armature=0.0)
 
 TGT = tuple(Q0 + np.radians(20.0) * np.array(FS1))
 REST = (np.zeros(7), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3))

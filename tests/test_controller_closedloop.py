@@ -16,6 +16,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from paper_law import PAPER
 from scipy.integrate import solve_ivp
 
 from controller_fmu import ControllerConfig, SwingFailureController
@@ -28,8 +29,6 @@ TASK1 = (3, 5)  # joints 4 and 6 (0-based)
 TASK2 = (4,)  # joint 5
 DIST_T1 = np.array([20.0, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0])
 DIST_T2 = np.array([20.0, 20.0, 20.0, 20.0, 0.0, 0.0, 0.0])
-#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
-PAPER = dict(PAPER_LAW, armature=0.0)
 
 TARGET_OFFSET = math.radians(20.0)
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, NominalModel, Partition, SwingFailureController
 from controller_fmu import kernel as K
@@ -18,9 +19,6 @@ from controller_fmu.attitude import attitude_kinematics
 from controller_fmu.coupling import coupling_matrices, eef_acceleration_map, sigma_min, torque_inverse
 from controller_fmu.flight import PAPER_LAW
 from controller_fmu.nominal import DEFAULT_MODEL
-
-#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
-PAPER = dict(PAPER_LAW, armature=0.0)
 
 N = 7
 

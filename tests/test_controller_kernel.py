@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
@@ -24,10 +25,6 @@ from controller_fmu.observer import MomentumObserver
 from controller_fmu.sliding import equivalent_term, manifold, sat
 
 Q0 = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
-
-
-#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
-PAPER = dict(PAPER_LAW, armature=0.0)
 
 
 def _spd(rng, k, cond=1e3):

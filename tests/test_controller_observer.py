@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
@@ -20,9 +21,6 @@ from controller_fmu.flight import PAPER_LAW
 from controller_fmu.observer import GAIN_STEP_MAX, MomentumObserver, check_gain
 from verification.cosim.inprocess import build_pair, run_inprocess
 from verification.scenario import scenario_from_dict
-
-#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
-PAPER = dict(PAPER_LAW, armature=0.0)
 
 KO = 60.0  # a decade above a 1 Hz disturbance, K_O h = 0.06
 AMP = [40.0, 150.0, 80.0, 0.0, 4.0, 0.0, 0.0]  # N.m (joint 7: 0.07 kg.m^2, left out)

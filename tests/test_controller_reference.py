@@ -6,14 +6,12 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, SwingFailureController
 from controller_fmu.baseline import lqr_pd_gains, pd_command, pd_gains_closed_form
 from controller_fmu.flight import PAPER_LAW
 from controller_fmu.reference import quintic, quintic_profile
-
-#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
-PAPER = dict(PAPER_LAW, armature=0.0)
 
 
 @given(y0=st.floats(-3, 3), yf=st.floats(-3, 3), T=st.floats(0.5, 60))

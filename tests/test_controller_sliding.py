@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from paper_law import PAPER
 from scipy.integrate import solve_ivp
 
 from controller_fmu import ControllerConfig, SwingFailureController
@@ -26,8 +27,6 @@ finite = st.floats(-1e3, 1e3, allow_nan=False)
 
 
 # ------------------------------------------------------------------ saturation
-#: the paper's law on the paper's arm (the flight features off: these tests are about the law)
-PAPER = dict(PAPER_LAW, armature=0.0)
 
 
 @given(s=finite, b=st.floats(1e-3, 1.0))
