@@ -7,7 +7,6 @@ import pytest
 from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
-from controller_fmu.flight import PAPER_LAW
 
 Q0 = np.radians([0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0])
 FS1 = (False, False, False, True, False, True, False)  # joints 4 and 6 passive

@@ -20,7 +20,6 @@ from paper_law import PAPER
 from scipy.integrate import solve_ivp
 
 from controller_fmu import ControllerConfig, SwingFailureController
-from controller_fmu.flight import PAPER_LAW
 from controller_fmu.nominal import DEFAULT_MODEL
 from controller_fmu.sliding import equivalent_term, manifold, sat
 

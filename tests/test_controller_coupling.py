@@ -17,7 +17,6 @@ from controller_fmu import ControllerConfig, NominalModel, Partition, SwingFailu
 from controller_fmu import kernel as K
 from controller_fmu.attitude import attitude_kinematics
 from controller_fmu.coupling import coupling_matrices, eef_acceleration_map, sigma_min, torque_inverse
-from controller_fmu.flight import PAPER_LAW
 from controller_fmu.nominal import DEFAULT_MODEL
 
 N = 7

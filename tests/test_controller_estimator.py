@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
@@ -23,7 +24,6 @@ from controller_fmu.estimate import (
     fusion_corner_rule,
     fusion_gain,
 )
-from controller_fmu.flight import PAPER_LAW
 from controller_fmu.gains import joint_row_norms, observer_gain_rule
 from controller_fmu.nominal import DEFAULT_MODEL, NominalModel
 from controller_fmu.observer import MomentumObserver
@@ -58,8 +58,7 @@ class _Truth:
 
 def _ctrl(**kw):
     base = dict(
-        PAPER_LAW,
-        armature=0.0,
+        PAPER,
         mode="TSMC",
         task=1,
         free_swinging=FS,
@@ -225,7 +224,7 @@ def test_defaults_and_unused_options_are_bit_identical():
     ra_a, _, tau_a, _ = _closed_loop(a, 400)
     ra_b, _, tau_b, _ = _closed_loop(b, 400)
     assert np.array_equal(tau_a, tau_b) and np.array_equal(ra_a, ra_b)
-    cfg = ControllerConfig(free_swinging=FS, **PAPER_LAW, armature=0.0)
+    cfg = ControllerConfig(free_swinging=FS, **PAPER)
     assert (cfg.observer_rate_limit, cfg.observer_filter_hz, cfg.rate_estimate) == (0.0, math.inf, "measured")
 
 

@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 import pytest
+from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
 from controller_fmu import kernel as K
 from controller_fmu.coupling import coupling_matrices
-from controller_fmu.flight import PAPER_LAW
 from controller_fmu.nominal import NominalModel, Partition
 from plant import FreeFloatingPlant, PlantConfig
 
@@ -29,7 +29,7 @@ DIST_T1 = (20.0, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0)  # N.m at 0.2 Hz (tests/test_co
 
 def _cfg(**kw):
     """The paper's law on the paper's arm, with the features a test sets on top."""
-    for k, v in dict(PAPER_LAW, armature=0.0).items():
+    for k, v in PAPER.items():
         kw.setdefault(k, v)
     kw.setdefault("free_swinging", FS46)
     kw.setdefault("target", tuple(Q0 + D20 * np.array(FS46)))

@@ -18,7 +18,6 @@ from controller_fmu import ControllerConfig, ControllerError, SwingFailureContro
 from controller_fmu import kernel as K
 from controller_fmu.attitude import attitude_kinematics
 from controller_fmu.coupling import coupling_matrices, torque_inverse
-from controller_fmu.flight import PAPER_LAW
 from controller_fmu.fuzzy import basis
 from controller_fmu.nominal import DEFAULT_MODEL, NominalModel, Partition
 from controller_fmu.observer import MomentumObserver

@@ -10,7 +10,6 @@ from paper_law import PAPER
 
 from controller_fmu import ControllerConfig, SwingFailureController
 from controller_fmu.baseline import lqr_pd_gains, pd_command, pd_gains_closed_form
-from controller_fmu.flight import PAPER_LAW
 from controller_fmu.reference import quintic, quintic_profile
 
 

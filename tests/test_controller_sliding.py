@@ -10,7 +10,6 @@ from paper_law import PAPER
 from scipy.integrate import solve_ivp
 
 from controller_fmu import ControllerConfig, SwingFailureController
-from controller_fmu.flight import PAPER_LAW
 from controller_fmu.sliding import (
     equivalent_term,
     manifold,
