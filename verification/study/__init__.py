@@ -10,51 +10,6 @@ the robustness map of ``freeswing compare --map`` (:mod:`.robustness_map`), its 
 the study scenarios are in ``scenarios/``. Nothing is imported until used.
 """
 
-__all__ = [
-    "RunSpec",
-    "PAPER_RUNS",
-    "BASELINE_RUNS",
-    "OBSERVER_RUNS",
-    "OBSERVER_GAIN",
-    "OBSERVER_SUFFIX",
-    "K_N_SWEEP",
-    "DIST_SCALES",
-    "DIST_SCALE_RUNS",
-    "RUN_FIELDS",
-    "CONV_TOL_DEG",
-    "DEADLINE_S",
-    "BASE_BOUND_DEG",
-    "REDUCTION_REQUIRED_PCT",
-    "SLIDE_EPS",
-    "DIVERGED_ERR_DEG",
-    "DELTA_EARLY_S",
-    "study_scenario",
-    "headline_k_n",
-    "plan_jobs",
-    "ProfileSpec",
-    "PROFILE_RUNS",
-    "PROFILE_RUN_FIELDS",
-    "PROFILE_QUICK",
-    "PROFILE_ETA",
-    "profile_jobs",
-    "profile_scenario",
-    "profile_section",
-    "run_metrics",
-    "reaching_and_sliding",
-    "lumped_delta",
-    "design_analysis",
-    "evaluate_claims",
-    "reduction_pct",
-    "markdown_report",
-    "run_study",
-    "prepare_out",
-    "cli_main",
-    "MAP_CONTROLLERS",
-    "MapGrid",
-    "run_map",
-    "load_map",
-]
-
 _WHERE = {
     **{
         n: "plan"
@@ -104,6 +59,10 @@ _WHERE = {
     "run_map": "robustness_map",
     "load_map": "map_file",
 }
+
+
+#: the public names: every name of the table above, each imported from its module on first use
+__all__ = list(_WHERE)
 
 
 def __getattr__(name):
