@@ -255,6 +255,29 @@ def test_real_runs_early_verdict_equals_the_full_run():
     assert not M._simulate(scale_disturbance(sc, 1.0, ref), rule, True)["holds"]
 
 
+def test_flight_map_runs_the_flight_configuration_and_says_so(tmp_path, monkeypatch):
+    from verification.scenario import ARM_PRESETS
+
+    seen = []
+
+    def fake(sc, rule, verdict_stop):
+        seen.append(sc)
+        return {"holds": True, "robustness": None, "stop": "fake", "t_end_s": 1.0, "peak_abs_torque_Nm": 1.0}
+
+    monkeypatch.setattr(M, "_simulate", fake)
+    grid = M.MapGrid(controllers=("t1-aftsmc-0.3",), frequencies=(0.2,), shapes=("equal",), bases=("station",))
+    paper = M.run_map(tmp_path / "paper", grid, executor=SerialExecutor())
+    n = len(seen)
+    flight = M.run_map(tmp_path / "flight", grid, executor=SerialExecutor(), flight=True)
+    assert paper["configuration"] == "paper" and flight["configuration"] == "flight"
+    assert json.loads((tmp_path / "flight" / "map.json").read_text())["configuration"] == "flight"
+    p_sc, f_sc = seen[0], seen[n]
+    assert dict(p_sc.hardware).get("hardware_profile", "ideal") == "ideal" and p_sc.armature == ARM_PRESETS["paper"][0]
+    assert dict(f_sc.hardware)["hardware_profile"] == "nominal"
+    assert (f_sc.armature, f_sc.gear_ratio) == tuple(ARM_PRESETS["flight"][:2])
+    assert dict(p_sc.params)["reference_profile"] == "step" and "reference_profile" not in dict(f_sc.params)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("base", ["free-flyer", "station"] if FULL else ["free-flyer"])
 def test_one_cell_end_to_end(tmp_path, base):
@@ -270,7 +293,10 @@ def test_one_cell_end_to_end(tmp_path, base):
 
 
 # --------------------------------------------------------------------------- CTL-ROB-002 and the report
-def _claim_doc(alpha_aftsmc, alpha_tsmc, *, freqs=M.FREQUENCIES_HZ, complete=True, top=(), flight=None):
+def _claim_doc(
+    alpha_aftsmc, alpha_tsmc, *, freqs=M.FREQUENCIES_HZ, complete=True, top=(), flight=None, configuration=None
+):
+    """A map document; ``configuration`` defaults to "flight" when ``flight`` cells are given, else "paper"."""
     cells = []
     keyed = [
         (key, a, 0.0)
@@ -310,7 +336,8 @@ def _claim_doc(alpha_aftsmc, alpha_tsmc, *, freqs=M.FREQUENCIES_HZ, complete=Tru
                             "runs": [],
                         }
                     )
-    return {"schema": M.MAP_SCHEMA, "complete": complete, "cells": cells}
+    cfg = configuration or ("flight" if flight is not None else "paper")
+    return {"schema": M.MAP_SCHEMA, "configuration": cfg, "complete": complete, "cells": cells}
 
 
 @pytest.mark.req("CTL-ROB-002")
@@ -348,6 +375,20 @@ def test_flight_margin_claim_verdicts():
     assert flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4))["verdict"] == "INCONCLUSIVE"
     part = flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 4.0, complete=False))
     assert part["verdict"] == "INCONCLUSIVE" and "incomplete" in part["detail"]
+    # the same cells in a map of the paper's laws are not the flight configuration's
+    paper = flight_margin_claim(_claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 4.0, configuration="paper"))
+    assert paper["verdict"] == "INCONCLUSIVE" and "ran the paper configuration" in paper["detail"]
+
+
+def test_map_claim_needs_a_map_of_the_papers_laws():
+    from verification.harness.map_verdicts import map_claim, map_configuration
+
+    flight = _claim_doc(lambda f: 0.8, lambda f: 0.4, configuration="flight")
+    r = map_claim(flight)
+    assert r["verdict"] == "INCONCLUSIVE" and "ran the flight configuration" in r["detail"]
+    old = _claim_doc(lambda f: 0.8, lambda f: 0.4)
+    del old["configuration"]  # a map.json written before the field: the paper's laws
+    assert map_configuration(old) == "paper" and map_claim(old)["verdict"] == PASS
 
 
 def test_verify_takes_the_map_requirements_verdicts_from_the_map(tmp_path, capsys, monkeypatch):
@@ -374,15 +415,22 @@ def test_verify_takes_the_map_requirements_verdicts_from_the_map(tmp_path, capsy
     v, _ = verdicts(tmp_path / "verify")
     assert v["CTL-ROB-002"][0] == "INCONCLUSIVE" and "freeswing compare --map" in v["CTL-ROB-002"][1]
     assert v["CTL-ROB-003"][0] == PASS and "from the 128-run check" in v["CTL-ROB-003"][1]
-    # a map of the current sources: the verdicts are the map's, in the evidence and the JUnit file
+    # a map of the current sources: the verdicts are the map's, in the evidence and the JUnit file;
+    # CTL-ROB-002 from a map of the paper's laws, CTL-ROB-003 from a map of the flight configuration
     m = tmp_path / "mymap"
     m.mkdir()
     doc = _claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 1.5 if f > 1.5 else 30.0)
+    (m / "map.json").write_text(json.dumps(dict(doc, configuration="paper", code_hash=content_hash())))
+    assert verify_main(["--out", str(tmp_path / "verify"), "--map", str(m)] + args, **kw) == 0
+    v, _ = verdicts(tmp_path / "verify")
+    assert v["CTL-ROB-002"][0] == PASS and "32 of 32 cell pairs hold" in v["CTL-ROB-002"][1]
+    assert str(m / "map.json") in v["CTL-ROB-002"][1]
+    assert v["CTL-ROB-003"][0] == PASS and "from the 128-run check" in v["CTL-ROB-003"][1]
+    assert "ran the paper configuration" in v["CTL-ROB-003"][1]
     (m / "map.json").write_text(json.dumps(dict(doc, code_hash=content_hash())))
     assert verify_main(["--out", str(tmp_path / "verify"), "--map", str(m)] + args, **kw) == 0
     v, junit = verdicts(tmp_path / "verify")
-    assert v["CTL-ROB-002"][0] == PASS and "32 of 32 cell pairs hold" in v["CTL-ROB-002"][1]
-    assert str(m / "map.json") in v["CTL-ROB-002"][1]
+    assert v["CTL-ROB-002"][0] == "INCONCLUSIVE" and "ran the flight configuration" in v["CTL-ROB-002"][1]
     assert v["CTL-ROB-003"][0] == FAIL and "1.5 at 2 Hz" in v["CTL-ROB-003"][1]
     assert v["CTL-ROB-003"][1].startswith("from the robustness map")  # the map takes precedence
     assert 'name="CTL-ROB-003' in junit and "<failure" in junit

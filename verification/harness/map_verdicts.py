@@ -15,6 +15,10 @@ CTL-ROB-003 (:func:`flight_margin_claim`) is the flight configuration's margin: 
 with the observer at its flight gain keeps alpha* >= :data:`FLIGHT_MIN_ALPHA` in every cell of both
 tasks (a cell that holds at the top counts as holding).
 
+Each is judged only on a map of its configuration (:func:`map_configuration`): CTL-ROB-002 on the
+paper's laws (``freeswing compare --map``), CTL-ROB-003 on the flight configuration (``freeswing
+compare --map --flight``); a map of the other configuration is INCONCLUSIVE for it.
+
 Each verdict is PASS when every pair / cell holds, FAIL when one does not (the worst is named),
 INCONCLUSIVE when the map does not cover the requirement's grid (incomplete map, a missing cell,
 fewer than 8 frequencies spanning 0.02-2 Hz, a shape or a base missing). :func:`check_from_map` is
@@ -37,6 +41,7 @@ __all__ = [
     "MIN_FREQUENCIES",
     "BAND_HZ",
     "map_claim",
+    "map_configuration",
     "FLIGHT_REQ",
     "FLIGHT_KEYS",
     "FLIGHT_MIN_ALPHA",
@@ -101,11 +106,13 @@ def map_claim(doc: dict, pairs=MAP_REQ_PAIRS) -> dict:
     bad = [p for p in pairs if p["holds"] is False]
     good = [p for p in pairs if p["holds"] is True]
     top = [p for p in pairs if p["holds"] is None]
-    gaps = _coverage_gaps(doc, fs, shapes, bases)
+    gaps = _coverage_gaps(doc, fs, shapes, bases, "paper")
     if missing:
         gaps.append(f"{missing} cells of a pair missing")
     head = f"{len(good)} of {len(pairs)} cell pairs hold, {len(bad)} do not, {len(top)} hold to the top for both"
-    if bad:
+    if _wrong_configuration(doc, "paper"):
+        verdict, detail = "INCONCLUSIVE", head + "; " + "; ".join(gaps)
+    elif bad:
         worst = min(bad, key=lambda p: p["alpha_better"] / max(p["alpha_reference"], 1e-12))
         verdict = "FAIL"
         detail = (
@@ -122,12 +129,25 @@ def map_claim(doc: dict, pairs=MAP_REQ_PAIRS) -> dict:
     return {"uid": uid, "verdict": verdict, "detail": detail, "pairs": pairs}
 
 
-def _coverage_gaps(doc, fs, shapes, bases) -> list:
-    """What keeps the map from covering a requirement's grid (empty: it does)."""
+def map_configuration(doc: dict) -> str:
+    """The configuration a map's cells ran in: ``"flight"`` (``freeswing compare --map --flight``) or
+    ``"paper"`` (the paper's laws on the paper's arm; also a map.json that does not record it)."""
+    return str((doc or {}).get("configuration", "paper"))
+
+
+def _wrong_configuration(doc, configuration) -> bool:
+    return bool(doc) and map_configuration(doc) != configuration
+
+
+def _coverage_gaps(doc, fs, shapes, bases, configuration) -> list:
+    """What keeps the map from covering a requirement's grid in ``configuration`` (empty: it does)."""
     in_band = [f for f in fs if BAND_HZ[0] <= f <= BAND_HZ[1]]
     gaps = []
     if not doc or not doc.get("complete", False):
         gaps.append("the map is incomplete")
+    if _wrong_configuration(doc, configuration):
+        have = map_configuration(doc)
+        gaps.append(f"the map ran the {have} configuration (this requirement is judged on the {configuration} one)")
     spans = bool(in_band) and min(in_band) <= BAND_HZ[0] and max(in_band) >= BAND_HZ[1]
     if len(in_band) < MIN_FREQUENCIES or not spans:
         gaps.append(
@@ -172,7 +192,7 @@ def flight_margin_claim(
                 "holds": a >= min_alpha,
             }
         )
-    gaps = _coverage_gaps(doc, fs, shapes, bases)
+    gaps = _coverage_gaps(doc, fs, shapes, bases, "flight")
     if missing:
         gaps.append(f"{missing} cells of {', '.join(keys)} at observer gain {g:.3g} 1/s missing")
     bad = [c for c in judged if not c["holds"]]
@@ -183,7 +203,9 @@ def flight_margin_claim(
             f" (lowest: {low['key']} {'>= ' if low['at_top'] else ''}{low['alpha']:.3g} at "
             f"{low['frequency_Hz']:.3g} Hz, {low['shape']}, {low['base']})"
         )
-    if bad:
+    if _wrong_configuration(doc, "flight"):  # its cells are not the flight configuration's: no verdict
+        verdict, head = "INCONCLUSIVE", head + "; " + "; ".join(gaps)
+    elif bad:
         verdict = "FAIL"
     elif gaps or not judged:
         verdict, head = "INCONCLUSIVE", head + "; " + "; ".join(gaps or ["no cell"])

@@ -482,9 +482,17 @@ def map_cli_main(args) -> int:
     n = len(grid.cells())
     w = workers or min(2, os.cpu_count() or 1)
     quick = bool(getattr(args, "quick", False))
-    print(f"freeswing compare --map: {n} cells{' (quick)' if quick else ''} on {w} workers -> {out}", flush=True)
+    flight = bool(getattr(args, "flight", False))
+    how = " (quick)" if quick else ""
+    how += ", flight configuration" if flight else ""
+    print(f"freeswing compare --map: {n} cells{how} on {w} workers -> {out}", flush=True)
     doc = run_map(
-        out, grid, workers=w, scheduler=getattr(args, "scheduler", None), progress=lambda s: print(s, flush=True)
+        out,
+        grid,
+        workers=w,
+        scheduler=getattr(args, "scheduler", None),
+        progress=lambda s: print(s, flush=True),
+        flight=flight,
     )
     figs = map_figures(doc, out)
     md = rewrite_markdown(out)

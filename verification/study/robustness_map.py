@@ -561,6 +561,7 @@ def run_map(
     requirements_dir=None,
     progress=None,
     executor=None,
+    flight: bool = False,
 ) -> dict:
     """Run the map and write ``map.json`` into ``out``.
 
@@ -577,6 +578,9 @@ def run_map(
         judged by the early stop or counts as not holding).
     executor : Executor, optional
         Use this one (tests).
+    flight : bool
+        Every cell in the flight configuration on the flight arm at the "nominal" hardware profile
+        (:func:`cell_scenario`); map.json's ``configuration`` is then ``"flight"``, else ``"paper"``.
 
     Returns
     -------
@@ -592,7 +596,7 @@ def run_map(
     rule["requirements_dir"] = None if requirements_dir is None else str(requirements_dir)
     if duration is not None:
         rule["duration_s"] = float(duration)
-    settings = {"rule": rule, "cache_dir": str(out / "map_cache"), "code": _code_hash()}
+    settings = {"rule": rule, "cache_dir": str(out / "map_cache"), "code": _code_hash(), "flight": bool(flight)}
     cells = grid.cells()
     t0 = time.perf_counter()
     done = [None] * len(cells)
@@ -604,21 +608,21 @@ def run_map(
             if progress:
                 progress(_line(res, n, len(cells)))
             if n < len(cells):  # a partial map.json after every cell (complete: false)
-                _write_map(
-                    out, _document(grid, rule, [d for d in done if d is not None], t0, ex, False, settings["code"])
-                )
+                _write_map(out, _document(grid, rule, [d for d in done if d is not None], t0, ex, False, settings))
     finally:
         if executor is None:
             ex.close()
-    doc = _document(grid, rule, done, t0, ex, True, settings["code"])
+    doc = _document(grid, rule, done, t0, ex, True, settings)
     doc["path"] = _write_map(out, doc)
     return doc
 
 
-def _document(grid, rule, done, t0, ex, complete, code) -> dict:
+def _document(grid, rule, done, t0, ex, complete, settings) -> dict:
     wall = time.perf_counter() - t0
+    code = settings["code"]
     return {
         "schema": MAP_SCHEMA,
+        "configuration": "flight" if settings.get("flight") else "paper",
         "criterion": {k: v for k, v in rule.items() if k != "requirements_dir"},
         "alpha_rule": {
             "source": "verification.harness.alpha",
