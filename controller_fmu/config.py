@@ -19,6 +19,7 @@ from .flight import (
     ESTIMATE_RATE_LIMIT,
     FLIGHT_ARMATURE_KGM2,
     JOINT_RATE_LIMIT,
+    OBSERVER_BASE_TWIST,
     PATH_ACCEL_S,
     RATE_SERVO_GAIN,
     RATE_SERVO_RESERVE,
@@ -35,6 +36,7 @@ REFERENCE_PROFILES = ("step", "rate-limited")
 #: joint-rate estimates of the law and the observer; kernel codes are the positions (``fp[F_RATE]``)
 RATE_ESTIMATES = ("measured", "filtered")
 ANGLE_ESTIMATES = ("measured", "fused")
+BASE_TWISTS = ("measured", "momentum")
 _PER_CHANNEL_POSITIVE = ("alpha", "k", "eta", "b", "gamma", "s_range", "sd_range", "d_range")
 
 
@@ -157,6 +159,13 @@ class ControllerConfig:
         Corner of a first-order filter on r before the rate limit, Hz (> 0; 0 or inf = off, default),
         sampled exactly (pole ``exp(-2 pi f h)``): with the observer's own lag a second-order
         estimate chain (docs/design.md §13.5 rule 2). :mod:`controller_fmu.estimate`.
+    observer_base_twist : {"measured", "momentum"}
+        The base twist the observer's residual uses: "measured" (the base's sensors) or (default,
+        :data:`controller_fmu.flight.OBSERVER_BASE_TWIST`) the one
+        the system's momentum gives with the measured joint rates (no external wrench: the
+        momentum latched at the first step; :func:`controller_fmu.kernel._momentum_twist`). The
+        joint-rate noise then reaches the residual through the arm's reduced (free-floating)
+        inertia instead of its fixed-base rows (docs/design.md §13.10).
     rate_estimate : {"measured", "filtered"}
         The joint rates the law and the observer use: "measured" (default) or a first-order filter
         of them of corner ``rate_filter_hz`` (lag ``b h / (1 - b)``, ``b = exp(-2 pi f h)``: 2.71 ms
@@ -243,6 +252,7 @@ class ControllerConfig:
     observer_gain: object = FLIGHT_GAIN
     observer_rate_limit: float = ESTIMATE_RATE_LIMIT
     observer_filter_hz: float = math.inf
+    observer_base_twist: str = OBSERVER_BASE_TWIST
     rate_estimate: str = "measured"
     rate_filter_hz: float = 50.0
     angle_estimate: str = "fused"
@@ -358,6 +368,10 @@ class ControllerConfig:
                 rng = "(0, inf] Hz (0 or inf = off)" if off_ok else "(0, inf) Hz"
                 raise ControllerError(f"{name} must be a number in {rng} (got {v!r})")
             put(name, float(v))
+        if self.observer_base_twist not in BASE_TWISTS:
+            raise ControllerError(
+                f"observer_base_twist is {self.observer_base_twist!r}; allowed: {', '.join(BASE_TWISTS)}"
+            )
         if self.rate_estimate not in RATE_ESTIMATES:
             raise ControllerError(f"rate_estimate is {self.rate_estimate!r}; allowed: measured, filtered")
         if self.angle_estimate not in ANGLE_ESTIMATES:

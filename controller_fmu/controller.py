@@ -31,7 +31,7 @@ import numpy as np
 
 from . import kernel as K
 from ._vendor.mjcapi import ADDRESSES as _MJC
-from .config import MODES, RATE_ESTIMATES, REFERENCE_PROFILES, TASKS, ControllerConfig, _is_num
+from .config import BASE_TWISTS, MODES, RATE_ESTIMATES, REFERENCE_PROFILES, TASKS, ControllerConfig, _is_num
 from .errors import ControllerError
 from .estimate import filter_coefficient, fusion_gain
 from .fuzzy import FuzzyEstimator
@@ -379,6 +379,7 @@ class SwingFailureController:
             float_params[K.N_F + n_a :] = self._ko_rows
         float_params[K.F_RLIM] = cfg.observer_rate_limit
         float_params[K.F_BA] = filter_coefficient(cfg.observer_filter_hz, self._dt)
+        float_params[K.F_MOMB] = BASE_TWISTS.index(cfg.observer_base_twist)
         float_params[K.F_RATE] = RATE_ESTIMATES.index(cfg.rate_estimate)
         float_params[K.F_BR] = filter_coefficient(cfg.rate_filter_hz, self._dt)
         float_params[K.F_LQ] = fusion_gain(cfg.angle_filter_hz, self._dt) if cfg.angle_estimate == "fused" else 0.0

@@ -26,6 +26,7 @@ __all__ = [
     "ANGLE_FILTER_HZ",
     "RATE_SERVO_GAIN",
     "RATE_SERVO_RESERVE",
+    "OBSERVER_BASE_TWIST",
     "PAPER_LAW",
 ]
 
@@ -70,13 +71,19 @@ RATE_SERVO_GAIN = round(1.0 / (10.0 * _TAU_LAG), 1)
 #: (2.4 % of the limit) above the servo's target (the resolver's filter, the latency and the
 #: acceleration the servo does not command: the uncancelled disturbance); twice that, 5 %
 RATE_SERVO_RESERVE = 0.05
+#: the base twist the observer's residual uses: the momentum's, from the measured joint rates
+#: (docs/design.md §13.10): the joint rates' noise reaches the residual through the arm's reduced
+#: inertia instead of its fixed-base rows (on CTL-OBS-002's tuning points the raw residual's worst
+#: error on joints 1-3 fell from 403 to 35 N.m), and the base's rate sensing not at all
+OBSERVER_BASE_TWIST = "momentum"
 #: the parameters that switch the flight features off (the paper's step reference, no joint-rate
-#: limit, the observer's residual applied as it is, the measured angles); armature and observer gain
+#: limit, the observer's residual applied as it is on the measured base twist, the measured angles); armature and observer gain
 #: are the caller's (the arm's and the study's)
 PAPER_LAW = {
     "reference_profile": "step",
     "joint_rate_limit": 0.0,
     "observer_rate_limit": 0.0,
     "observer_filter_hz": 0.0,  # off
+    "observer_base_twist": "measured",
     "angle_estimate": "measured",
 }

@@ -714,6 +714,19 @@ _TABLE = (
         "corner of a first-order filter on the applied disturbance estimate (0 = off)",
     ),
     (
+        "observer_base_twist",
+        "String",
+        None,
+        "parameter",
+        "fixed",
+        None,
+        None,
+        None,
+        _CFG,
+        "base twist the observer's residual uses: 'measured' (the base's sensors) or 'momentum' (from the "
+        "measured joint rates and the system's momentum latched at the first step)",
+    ),
+    (
         "rate_estimate",
         "String",
         None,

@@ -118,6 +118,7 @@ from .layout import (
     F_KO,
     F_KOJ,
     F_LAM2MAX,
+    F_MOMB,
     F_PROF,
     F_R,
     F_RLIM,
@@ -453,18 +454,79 @@ def damped_pinv_step(A, b, cmd, z, sigma_0, lam2_max):
 
 
 @njit(cache=True)
-def _observer_update(first, advance, fp, na, Mc, meas, st, o_r, nv, n):
+def _rotate(q, v, inverse):
+    """``R(q) v`` (``R(q)^T v`` with ``inverse``), q (4,) scalar first (normalised here), v (3,)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    s = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w * s, x * s, y * s, z * s
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+    out = np.empty(3)
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            acc += (R[j, i] if inverse else R[i, j]) * v[j]
+        out[i] = acc
+    return out
+
+
+@njit(cache=True)
+def _momentum_twist(first, advance, Mc, meas, st, o_h, nu, nv):
+    """Replace the base part of ``nu`` (nv: the measured twist, MuJoCo order: the base's linear
+    velocity in the world frame, its angular velocity in the base frame, the joint rates) by the
+    one the system's momentum gives with the measured joint rates: ``M_bb nu_b = p_b - M_bj qd``.
+
+    The base rows of ``M nu`` are the system's linear momentum P (world frame) and its angular
+    momentum about the base origin in the base frame; with no external wrench P and the angular
+    momentum about a fixed point are conserved. Both are latched at the first step from the
+    measured twist (``st[o_h:]``, world frame) and rotated into the base frame with the measured
+    attitude; the base origin's motion (``r_b x P``) is neglected, exact when the system starts at
+    rest (P = 0). The joint-rate noise then reaches the residual's joint rows through the reduced
+    inertia ``M_jj - M_jb M_bb^-1 M_bj`` (the arm's effective inertia, the free-floating dynamics)
+    instead of the fixed-base rows ``M_jj``, and the base's rate sensing not at all."""
+    pb = np.empty(6)
+    for b in range(6):
+        acc = 0.0
+        for j in range(nv):
+            acc += Mc[b * nv + j] * nu[j]
+        pb[b] = acc
+    q = meas[0:4]
+    if first:
+        if advance:
+            for i in range(3):
+                st[o_h + i] = pb[i]
+            st[o_h + 3 : o_h + 6] = _rotate(q, pb[3:6], False)
+        return  # the measured twist at the latch
+    A = np.empty((6, 6))
+    rhs = np.empty((6, 1))
+    ang = _rotate(q, st[o_h + 3 : o_h + 6], True)
+    for b in range(6):
+        acc = st[o_h + b] if b < 3 else ang[b - 3]
+        for j in range(6, nv):
+            acc -= Mc[b * nv + j] * nu[j]
+        rhs[b, 0] = acc
+        for c in range(6):
+            A[b, c] = Mc[b * nv + c]
+    if lu_solve(A, rhs):
+        for b in range(6):
+            nu[b] = rhs[b, 0]
+
+
+@njit(cache=True)
+def _observer_update(first, advance, fp, na, Mc, nu_m, st, o_r, nv, n):
     """Advance the momentum residual in ``st[o_r:]`` (``[r, nu, c, tau_app]`` nv each, then M
     nv*nv, of the previous step) to the measurement (a no-op unless ``advance``): r_0 = 0 at the
     first step, else ``r = (1 - K_O h) r + K_O ((M + M_prev)/2 (nu - nu_prev) - h (tau_app -
     (c + c_prev)/2))`` row by row (K_O of row i: ``fp[N_F + na + i]`` with ``fp[F_KOJ] = 1``, else
-    ``fp[F_KO]``); then nu, c and M of this step are kept for the next one."""
+    ``fp[F_KO]``); then nu, c and M of this step are kept for the next one. ``nu_m`` (nv): the
+    twist the observer sees (the measured one, or :func:`_momentum_twist`'s)."""
     if not advance:
         return
     h = fp[F_H]
     ko = fp[F_KO]
     per_row = fp[F_KOJ] > 0.0
-    i_nu = 4 + n
     o_nu, o_c, o_tau, o_m = o_r + nv, o_r + 2 * nv, o_r + 3 * nv, o_r + 4 * nv
     nn = nv * nv
     if not first:
@@ -477,10 +539,10 @@ def _observer_update(first, advance, fp, na, Mc, meas, st, o_r, nv, n):
             s = 0.0
             row = i * nv
             for j in range(nv):
-                s += (Mc[row + j] + st[o_m + row + j]) * (meas[i_nu + j] - st[o_nu + j])
+                s += (Mc[row + j] + st[o_m + row + j]) * (nu_m[j] - st[o_nu + j])
             st[o_r + i] = keep * st[o_r + i] + ko * (0.5 * s - h * st[o_tau + i] + hh * (st[o_c + i] + Mc[nn + i]))
     for i in range(nv):
-        st[o_nu + i] = meas[i_nu + i]
+        st[o_nu + i] = nu_m[i]
         st[o_c + i] = Mc[nn + i]
     for i in range(nn):
         st[o_m + i] = Mc[i]
@@ -695,7 +757,10 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
     o_r = S_HDR + 2 * m + 2 * na
     o_app = o_r  # the applied estimate: r itself, or r_a when it is shaped
     if ko > 0.0:
-        _observer_update(first, advance, fp, na, Mc, meas, st, o_r, nv, n)
+        nu_m = meas[4 + n : 4 + n + nv].copy()
+        if fp[F_MOMB] > 0.0:  # the base twist from the momentum, not from the base's sensors
+            _momentum_twist(first, advance, Mc, meas, st, o_r + 6 * nv + nv * nv + 3 * n, nu_m, nv)
+        _observer_update(first, advance, fp, na, Mc, nu_m, st, o_r, nv, n)
         if fp[F_BA] > 0.0 or fp[F_RLIM] > 0.0:
             o_app = o_r + 4 * nv + nv * nv
             _applied_update(advance, fp, st, o_r, o_app, nv)

@@ -4,7 +4,7 @@ The integer header of ``int_params`` (``I_*``), the scalar slots of ``float_para
 per-channel rows of ``channel_params`` (``C_*``), the header of ``state`` (``S_*``), the reference
 profile and mode codes, and the functions that place the variable-length parts: the ``out`` slices
 (:func:`out_layout`) and the offsets of the observer's, the applied estimate's and the rate
-filter's memory in ``state``. The arrays themselves are described in :mod:`controller_fmu.kernel`.
+filter's, the angle fusion's and the observer's momentum memory in ``state``. The arrays themselves are described in :mod:`controller_fmu.kernel`.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ __all__ = [
     "shape_offset",
     "rate_offset",
     "angle_offset",
+    "momentum_offset",
     "state_size",
     "I_N",
     "I_NV",
@@ -50,6 +51,7 @@ __all__ = [
     "F_LQ",
     "F_WGAIN",
     "F_WRES",
+    "F_MOMB",
     "N_F",
     "C_ALPHA",
     "C_ALPHAR",
@@ -108,8 +110,9 @@ I_N, I_NV, I_NU, I_NA, I_NP, I_M, I_TASK, I_MODE, I_HDR = range(9)
     F_LQ,
     F_WGAIN,
     F_WRES,
+    F_MOMB,
     N_F,
-) = range(25)
+) = range(26)
 # per-channel rows of ch
 (C_ALPHA, C_ALPHAR, C_K, C_ETA, C_INVB, C_KP, C_KD, C_INVS, C_INVSD, C_GDT, C_TMAX, C_TARGET, C_Y0, N_CH) = range(14)
 # state header of st
@@ -171,6 +174,12 @@ def angle_offset(nv: int, m: int, n_a: int) -> int:
     return rate_offset(nv, m, n_a) + nv - 6
 
 
+def momentum_offset(nv: int, m: int, n_a: int) -> int:
+    """Start of the observer's momentum memory in ``st``: the system's linear momentum (world frame,
+    3) and the angular momentum about the base origin (world frame, 3) latched at the first step."""
+    return angle_offset(nv, m, n_a) + 2 * (nv - 6)
+
+
 def state_size(nv: int, m: int, n_a: int) -> int:
     """Length of ``st``."""
-    return angle_offset(nv, m, n_a) + 2 * (nv - 6)
+    return momentum_offset(nv, m, n_a) + 6
