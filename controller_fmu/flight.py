@@ -77,8 +77,8 @@ RATE_SERVO_RESERVE = 0.05
 #: error on joints 1-3 fell from 403 to 35 N.m), and the base's rate sensing not at all
 OBSERVER_BASE_TWIST = "momentum"
 #: the parameters that switch the flight features off (the paper's step reference, no joint-rate
-#: limit, the observer's residual applied as it is on the measured base twist, the measured angles); armature and observer gain
-#: are the caller's (the arm's and the study's)
+#: limit, the observer's residual applied as it is on the measured base twist, the measured angles);
+#: armature and observer gain are the caller's (the arm's and the study's)
 PAPER_LAW = {
     "reference_profile": "step",
     "joint_rate_limit": 0.0,

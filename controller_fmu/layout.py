@@ -3,8 +3,9 @@
 The integer header of ``int_params`` (``I_*``), the scalar slots of ``float_params`` (``F_*``), the
 per-channel rows of ``channel_params`` (``C_*``), the header of ``state`` (``S_*``), the reference
 profile and mode codes, and the functions that place the variable-length parts: the ``out`` slices
-(:func:`out_layout`) and the offsets of the observer's, the applied estimate's and the rate
-filter's, the angle fusion's and the observer's momentum memory in ``state``. The arrays themselves are described in :mod:`controller_fmu.kernel`.
+(:func:`out_layout`) and the offsets of the observer's, the applied estimate's, the rate filter's,
+the angle fusion's and the observer's momentum memory in ``state``. The arrays themselves are
+described in :mod:`controller_fmu.kernel`.
 """
 
 from __future__ import annotations
