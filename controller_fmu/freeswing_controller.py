@@ -16,30 +16,18 @@ Interface (docs/fmi.md section 3). Fixed sizes, set when the FMU is built:
 
 Task 2 channel order: j = 1 the passive joint, j = 2..4 the base attitude components x, y, z.
 
-Timing: a sampled (digital) controller. ``doStep(t_k, h)`` samples the inputs (the plant outputs
-at t_k), computes the torque and holds it: after the step the outputs are the torque to apply
-over [t_k, t_k + h]. Outputs therefore have no direct feedthrough (``dependencies=""``): a
-Gauss-Seidel master steps the controller first, then the plant; a Jacobi master (libcosim) gives
-the plant the previous step's torque, i.e. one communication step of delay.
+Timing (docs/fmi.md §3.4): a sampled controller, no direct feedthrough; every communication
+step must equal ``control_step`` (to 1e-9 relative), else it is a Discard.
 
 The life cycle (bad parameters logged with status Error at exitInitializationMode, then every
 ``doStep`` a Discard with that reason; non-finite inputs (beyond a short dropout, below) and any
 numerical trouble a Discard; the round-off no-op; nothing raised into pythonfmu) is
 :class:`controller_fmu._vendor.adapter.ModelSlave`'s.
 
-Sampled, so ``canHandleVariableCommunicationStepSize="false"``: every step must equal
-``control_step`` (to 1e-9 relative, round-off of the master's clock), else it is a Discard.
+Before the first exchange, and a short dropout: the measurements the controller skips or holds
+instead of a Discard are docs/fmi.md §4.3's (an all-zero sample before the first valid one; a
+non-finite channel held for at most 10 ms, :mod:`controller_fmu.input_hold`).
 
-Before the first exchange: the inputs start at physical values (the arm's home angles, zero
-rates, ``base_quat`` = (1, 0, 0, 0)). A master that writes zeros into every input before it has
-any plant output (fmpy's ``simulate_ssp`` does, at t = start) gives a measurement that no plant
-produces (``|base_quat|`` = 0): until the first valid measurement such an all-zero sample is
-skipped with a warning and the outputs hold their start values (zero torque). After that, an
-invalid measurement is a Discard, with one exception:
-
-* a short dropout: a non-finite measured input takes that channel's last valid value for at most
-  10 ms, with one Warning naming the channel and the time; a longer one, or one in the first
-  sampled step, is a Discard (:mod:`controller_fmu.input_hold` states the rule).
 Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system
 sends, e.g. the plant's ``failed[i]``); their values at exitInitializationMode are the initial
 passive set (start: the paper's task 1, joints 4 and 6). A joint whose input turns true joins the

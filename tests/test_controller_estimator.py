@@ -1,5 +1,6 @@
 """The estimate chain around the momentum observer (controller_fmu/estimate.py, controller_fmu/gains.py):
-the applied estimate's rate limit and filter, per-joint observer gains, the filtered rate estimate.
+the applied estimate's rate limit and filter, per-joint observer gains, the filtered rate estimate,
+the momentum's base twist.
 
 Against closed forms (the ramp's slope, a first-order step response), the numpy references
 (:class:`MomentumObserver` with per-row gains, :class:`AppliedEstimate`, :class:`RateFilter`) on a
@@ -241,6 +242,7 @@ def test_filtered_rates_change_the_law():
         (dict(observer_filter_hz=-1.0), "observer_filter_hz must be a number in (0, inf] Hz (0 or inf = off)"),
         (dict(rate_filter_hz=math.inf), "rate_filter_hz must be a number in (0, inf)"),
         (dict(rate_estimate="kalman"), "rate_estimate is 'kalman'; allowed: measured, filtered"),
+        (dict(observer_base_twist="gyro"), "observer_base_twist is 'gyro'; allowed: measured, momentum"),
         (dict(observer_gain=(10.0, 2000.0)), "observer_gain must be a finite number in [0, 1000]"),
         (dict(observer_gain=(10.0, 20.0)), "observer_gain has 2 values; allowed: 1 or 7"),
     ],
@@ -360,3 +362,77 @@ def test_angle_fusion_changes_the_law_only_when_on():
     _, _, tau_c, _ = _closed_loop(_ctrl(angle_estimate="fused", angle_filter_hz=0.2), 200)
     assert np.array_equal(tau_a, tau_b)
     assert 0.0 < np.abs(tau_a - tau_c).max()
+
+
+# ------------------------------------------------------------------ the momentum's base twist, design §13.10
+def test_momentum_twist_is_the_base_twist_of_the_free_floating_arm():
+    """With no external wrench the base twist follows from the momentum latched at the first step and
+    the joint rates: on a MuJoCo free-floating arm driven by internal joint torques (zero linear
+    momentum, nonzero angular momentum) the kernel's twist is the true one, whatever the base's
+    sensors said."""
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))
+    assert np.all(m.opt.gravity == 0.0)
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    m.opt.timestep = 1e-4
+    d = mujoco.MjData(m)
+    d.qpos[3] = 1.0
+    d.qpos[7:] = Q0
+    rng = np.random.default_rng(5)
+    d.qvel[3:6] = rng.normal(0.0, 0.01, 3)
+    d.qvel[6:] = rng.normal(0.0, 0.05, 7)
+    nv = m.nv
+
+    def mc():
+        mujoco.mj_forward(m, d)
+        M = np.zeros((nv, nv))
+        mujoco.mj_fullM(m, d, M)
+        return np.r_[M.ravel(), d.qfrc_bias]
+
+    M = mc()[: nv * nv].reshape(nv, nv)
+    # the base's linear velocity that makes the linear momentum zero (the angular one stays nonzero)
+    d.qvel[0:3] = np.linalg.solve(M[:3, :3], -M[:3, 3:] @ d.qvel[3:])
+    Mc = mc()
+    assert np.abs((Mc[: nv * nv].reshape(nv, nv) @ d.qvel)[3:6]).max() > 1.0
+    st = np.zeros(6)
+    meas = np.r_[d.qpos[3:7], d.qpos[7:], d.qvel]
+    K._momentum_twist(True, True, Mc, meas, st, 0, d.qvel.copy(), nv)
+    for k in range(3000):  # 0.3 s of internal torques only
+        d.qfrc_applied[6:] = 200.0 * np.sin(2 * np.pi * np.arange(1, 8) * k * 1e-4)
+        mujoco.mj_step(m, d)
+    Mc = mc()
+    nu = d.qvel.copy()
+    nu[:6] = rng.normal(0.0, 1.0, 6)  # what the base's sensors report does not matter
+    meas = np.r_[d.qpos[3:7], d.qpos[7:], nu]
+    K._momentum_twist(False, True, Mc, meas, st, 0, nu, nv)
+    assert np.abs(d.qvel[3:6]).max() > 1e-3  # the base really turns
+    assert np.allclose(nu[:6], d.qvel[:6], rtol=0, atol=1e-9 * max(1.0, np.abs(d.qvel[:6]).max()) + 1e-10)
+    assert np.array_equal(nu[6:], d.qvel[6:])
+
+
+def test_momentum_twist_cuts_the_residuals_rate_noise_at_the_nominal_profile():
+    """Through the "nominal" sensors (14-bit resolver behind N = 1000, 100 Hz filter, 2 ms) the
+    residual's error on the active joints 1-3 falls by about ten times with the momentum's base twist
+    (the reduced inertia's rows against the fixed-base rows: 628-958 against 13701-22972 kg.m^2)."""
+    from verification.cosim.inprocess import run_inprocess
+    from verification.scenario import scenario_from_dict
+
+    def err_std(twist):
+        sc = scenario_from_dict(
+            {
+                "name": f"twist-{twist}",
+                "task": 1,
+                "controller": "AFTSMC",
+                "duration_s": 1.5,
+                "arm": {"preset": "flight"},
+                "hardware": {"hardware_profile": "nominal", "noise_seed": 7},
+                "params": {"observer_base_twist": twist},
+            },
+            where="test",
+        )
+        tr = run_inprocess(sc)
+        k = tr.t > 0.5
+        e = np.asarray(tr.signals["tau_dist_hat"]) - np.asarray(tr.signals["tau_dist"])
+        return e[k][:, :3].std(axis=0)
+
+    measured, momentum = err_std("measured"), err_std("momentum")
+    assert np.all(measured > 5.0 * momentum), (measured, momentum)
