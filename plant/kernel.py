@@ -374,7 +374,8 @@ def advance(fa, m, d, k0, k1, hs, work, jp, drive, qpos, qd, qfrc, qvel, cols, r
     at the new state (``mj_kinematics``, ``mj_comPos``, ``mj_crb``, ``mj_factorM``), its inverse's
     columns ``cols = M^-1 rhs`` (``mj_solveM``; ``cols``, ``rhs`` (n, nv), ``rhs`` the unit vectors of
     the arm's DOFs) and :func:`dissipate`; with ``kinematics`` then the position/velocity pipeline the outputs read
-    (``mj_kinematics``, ``mj_comPos``, ``mj_comVel``, ``mj_subtreeVel``). ``fa``: the function
+    (``mj_kinematics``, ``mj_comPos``: position-only, so after a dissipation step the ones it computed
+at the same qpos are kept; ``mj_comVel``, ``mj_subtreeVel``). ``fa``: the function
     addresses of :data:`plant._vendor.mjcapi.ADDRESSES`. Returns False if the velocities ``qvel``
     became non-finite."""
     diss = drive[D_DISS] != 0.0
@@ -395,8 +396,9 @@ def advance(fa, m, d, k0, k1, hs, work, jp, drive, qpos, qd, qfrc, qvel, cols, r
         if not math.isfinite(qvel[i]):
             return False
     if kinematics:
-        call_md(fa[I_KINEMATICS], m, d)
-        call_md(fa[I_COMPOS], m, d)
+        if not (diss and k1 > k0):  # else the last step's dissipation computed both at this qpos
+            call_md(fa[I_KINEMATICS], m, d)
+            call_md(fa[I_COMPOS], m, d)
         call_md(fa[I_COMVEL], m, d)
         call_md(fa[I_SUBTREEVEL], m, d)
     return True
