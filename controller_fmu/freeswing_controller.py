@@ -6,13 +6,10 @@ and nothing else. The control law lives in the ``controller_fmu`` package, bundl
 this repository. The module name is unique (``freeswing_controller``): every pythonfmu FMU in a
 process shares one interpreter and one ``sys.modules``.
 
-Interface (docs/fmi.md section 3). Fixed sizes, set when the FMU is built:
-
-* ``N_JOINTS`` = 7 arm joints (index i);
-* ``J_MAX`` = 4 controlled-variable slots (index j): the largest m of the paper's two tasks
-  (task 1: one per passive joint, up to 3 on a 7-joint arm; task 2: 1 passive joint + 3 base
-  attitude components). Slots j > m are unused: parameters there are ignored, outputs stay 0.
-  A configuration with m > 4 (task 2 with two passive joints) is rejected at initialisation.
+Interface (docs/fmi.md section 3). Sizes fixed at build time by the bundled nominal model:
+``N_JOINTS`` arm joints (index i; 7 on the SSRMS), ``J_MAX`` = :func:`controller_fmu._vendor.arm.j_max`
+controlled-variable slots (index j; 4 on the SSRMS: task 2 with one passive joint). Slots j > m are
+unused (parameters ignored, outputs 0); m > J_MAX is rejected at initialisation.
 
 Task 2 channel order: j = 1 the passive joint, j = 2..4 the base attitude components x, y, z.
 
@@ -42,11 +39,12 @@ invalid measurement is a Discard, with one exception:
   sampled step, is a Discard (:mod:`controller_fmu.input_hold` states the rule).
 Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system
 sends, e.g. the plant's ``failed[i]``); their values at exitInitializationMode are the initial
-passive set (start: the paper's task 1, joints 4 and 6). A joint whose input turns true joins the
-passive set (a free-swinging failure is permanent: a false input takes no joint out, so a plant
-that reports a configured failure later changes nothing); the controller reconfigures in the
-sampled step that sees a new set (:meth:`controller_fmu.SwingFailureController.set_failed`); a
-skipped all-zero sample never reconfigures. A set that needs more than ``J_MAX`` controlled
+passive set (start: ``default_passive``, on the SSRMS the paper's task 1, joints 4 and 6). A joint
+whose input turns true joins the passive set (a free-swinging failure is permanent: a false input
+takes no joint out, so a plant that reports a configured failure later changes nothing); the
+controller reconfigures in the sampled step that sees a new set
+(:meth:`controller_fmu.SwingFailureController.set_failed`); a skipped all-zero sample never
+reconfigures. A set that needs more than ``J_MAX`` controlled
 variables, or that the controller refuses, is a logged Error and a Discard (the instance
 unusable). Every new controller warning (e.g. an infeasible set: the active joints brought to rest
 and held) is logged as a Warning.
@@ -65,7 +63,7 @@ from pythonfmu.enums import Fmi2Status
 
 # stdlib + pythonfmu: importable whatever the host's Python lacks ("import controller_fmu" is lazy)
 from controller_fmu._vendor import fmuguard as _fmuguard
-from controller_fmu._vendor.arm import FLIGHT_ARMATURE_KGM2
+from controller_fmu._vendor.arm import DEFAULT_MODEL_FILE, FLIGHT_ARMATURE_KGM2, default_passive, j_max
 
 _fmuguard.balance_find_class(globals(), locals())  # (pythonfmu's findClass drops one)
 
@@ -80,6 +78,7 @@ try:
     from controller_fmu._vendor.slave import POSITIVE_MIN as _POS
     from controller_fmu._vendor.slave import all_finite, expand_table
     from controller_fmu.input_hold import InputHold
+    from controller_fmu.nominal import NominalModel
 
     # Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs
     # of a process share sys.modules, and the folder the package was first imported from
@@ -103,9 +102,9 @@ __all__ = [
 ]
 
 MODEL_NAME = "SwingFailureController"
-N_JOINTS = 7
-J_MAX = 4
-_FAILED = (False, False, False, True, False, True, False)  # the paper's task 1: joints 4, 6
+N_JOINTS = NominalModel(None).n if _MISSING is None else len(DEFAULT_Q0)  # of the bundled nominal model
+J_MAX = j_max(N_JOINTS)
+_FAILED = tuple(i + 1 in default_passive(N_JOINTS) for i in range(N_JOINTS))  # SSRMS: joints 4, 6
 #: start value = the ControllerConfig default of the field of the same name (one source of truth)
 _CFG = object()
 _CONFIG_DEFAULTS = {} if _MISSING else {f.name: f.default for f in dataclasses.fields(ControllerConfig)}
@@ -154,7 +153,7 @@ _TABLE = (
         None,
         None,
         "",
-        "nominal MJCF of the controller; empty = the bundled nominal ssrms7.xml (controller_fmu/models)",
+        f"nominal MJCF of the controller; empty = the bundled nominal {DEFAULT_MODEL_FILE} (controller_fmu/models)",
     ),
     (
         "free_swinging",

@@ -20,12 +20,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ._vendor.arm import DEFAULT_MODEL_FILE, MODELS_DIR
 from .errors import ControllerError
 
 __all__ = ["DEFAULT_MODEL", "NominalModel", "Partition"]
 
-#: The bundled nominal MJCF (an identical copy of the plant's default truth model).
-DEFAULT_MODEL = Path(__file__).resolve().parent / "models" / "ssrms7.xml"
+#: The bundled nominal MJCF (an identical copy of the plant's default truth model): ``models/ssrms7.xml``,
+#: or the arm the FMU was built for (``_vendor/arm.py``).
+DEFAULT_MODEL = MODELS_DIR / DEFAULT_MODEL_FILE
 
 
 class NominalModel:

@@ -1,16 +1,54 @@
-"""Defaults of the SSRMS-type arm that both FMUs state (docs/design.md §2).
+"""The arm both FMUs are built for: its default model, home configuration and sizes (docs/design.md §2).
+
+Without a build manifest the default model is the bundled SSRMS-type ``ssrms7.xml``. A build for
+another arm (``freeswing build --model ARM``, docs/arms.md) puts that arm's MJCF into the
+package's ``models/`` and names it in ``models/default.json`` (``{"model": "<file>.xml",
+"q0_deg": [...], "description": "..."}``); this module reads that file at import, so the FMU's
+default model, its home configuration and its variable counts follow the arm it was built with.
 
 The home configuration is the study's initial configuration; the plant starts there and the
 controller's measured-angle inputs start there (so its inputs are physical before the first
 exchange).
 """
 
+import json
 import math
+from pathlib import Path
 
-__all__ = ["DEFAULT_Q0_DEG", "DEFAULT_Q0", "FLIGHT_GEAR_RATIO", "FLIGHT_ROTOR_INERTIA_KGM2", "FLIGHT_ARMATURE_KGM2"]
+__all__ = [
+    "MODELS_DIR",
+    "BUILD_MANIFEST",
+    "DEFAULT_MODEL_FILE",
+    "DEFAULT_ARM_DESCRIPTION",
+    "DEFAULT_Q0_DEG",
+    "DEFAULT_Q0",
+    "FLIGHT_GEAR_RATIO",
+    "FLIGHT_ROTOR_INERTIA_KGM2",
+    "FLIGHT_ARMATURE_KGM2",
+    "j_max",
+    "default_passive",
+]
 
-#: home joint angles of the 7-joint arm, deg (shoulder roll, yaw, pitch, elbow, wrist pitch, yaw, roll)
-DEFAULT_Q0_DEG = (0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0)
+#: the package's model folder (this file is ``<package>/_vendor/arm.py`` in each FMU package)
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+#: name of the build manifest in :data:`MODELS_DIR` that names another default model
+BUILD_MANIFEST = "default.json"
+
+
+def _manifest() -> dict:
+    path = MODELS_DIR / BUILD_MANIFEST
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+_BUILT = _manifest()
+#: file name (in :data:`MODELS_DIR`) of the default model
+DEFAULT_MODEL_FILE = str(_BUILT.get("model", "ssrms7.xml"))
+#: the arm in words, for the FMU descriptions; None = the SSRMS's own wording
+DEFAULT_ARM_DESCRIPTION = _BUILT.get("description")
+#: home joint angles of the default arm, deg (SSRMS: shoulder roll, yaw, pitch, elbow, wrist pitch, yaw, roll)
+DEFAULT_Q0_DEG = (
+    tuple(float(a) for a in _BUILT["q0_deg"]) if "q0_deg" in _BUILT else (0.0, 30.0, 30.0, -60.0, 30.0, 30.0, 0.0)
+)
 #: the same, rad
 DEFAULT_Q0 = tuple(math.radians(a) for a in DEFAULT_Q0_DEG)
 
@@ -23,3 +61,36 @@ FLIGHT_ROTOR_INERTIA_KGM2 = 1.0e-4
 #: stated as the number itself (the product in binary floating point is 100.00000000000001, which a
 #: decimal parameter file such as the SSP's would not carry)
 FLIGHT_ARMATURE_KGM2 = 100.0
+
+
+def j_max(n: int) -> int:
+    """Controlled-variable slots of the controller FMU for an n-joint arm.
+
+    The rule: the largest m of the paper's two tasks over every failed set that leaves the active
+    joints redundant, i.e. more active joints than controlled variables (m < n_a = n - n_p, so the
+    coupling A (m, n_a) keeps a null space for the null-space damping). Task 1 has m = n_p, task 2
+    m = n_p + 3 (n_p >= 1). For n = 7 this is 4 (task 2 with one passive joint).
+
+    Parameters
+    ----------
+    n : int
+        Arm joints (>= 2).
+
+    Returns
+    -------
+    int
+        ``max(floor((n - 1) / 2), floor((n - 4) / 2) + 3 if n >= 6 else 0)``, at least 1.
+    """
+    task1 = (n - 1) // 2  # n_p < n - n_p
+    task2 = (n - 4) // 2 + 3 if (n - 4) // 2 >= 1 else 0  # n_p + 3 < n - n_p with n_p >= 1
+    return max(task1, task2, 1)
+
+
+def default_passive(n: int) -> tuple:
+    """The failed joints (1-based) of the controller FMU's start values for an n-joint arm.
+
+    The paper's task 1 on the 7-joint arm counted from the tip: joints n - 3 and n - 1 (4 and 6 on
+    the SSRMS) for n >= 6; joint n - 1 alone for a shorter arm (two passive joints would leave no
+    redundant active joint for n <= 5 in :func:`j_max`'s sense).
+    """
+    return (n - 3, n - 1) if n >= 6 else (n - 1,)

@@ -105,7 +105,8 @@ class PlantConfig:
     """Validated plant parameters (the plant FMU's parameters, docs/fmi.md §2.1).
 
     Per-joint fields take one value per arm joint (n of them); ``None`` selects the default
-    (``False``/zeros; ``q0``: :data:`DEFAULT_Q0` for a 7-joint model, else zeros). Body fields take
+    (``False``/zeros; ``q0``: :data:`DEFAULT_Q0`, the default arm's home, for a model of its joint count,
+    else zeros). Body fields take
     one value per body including the base (8 for ssrms7); ``None`` = ones. Lengths are checked
     against the model when the plant is built.
 
@@ -427,7 +428,7 @@ class PlantConfig:
                 if name == "free_swinging":
                     v = (False,) * n
                 elif name == "q0":
-                    v = DEFAULT_Q0 if n == 7 else (0.0,) * n
+                    v = DEFAULT_Q0 if n == len(DEFAULT_Q0) else (0.0,) * n
                 else:
                     v = (0.0,) * n
             elif len(v) != n:

@@ -5,9 +5,11 @@ The physics lives in the ``plant`` package, which the FMU bundles in ``resources
 FMU runs outside this repository. The module name is unique (``freeswing_plant``) because every
 pythonfmu FMU in a process shares one interpreter and one ``sys.modules``.
 
-Interface (docs/fmi.md section 2). The variable count is fixed when the FMU is built, for the
-default model (``N_JOINTS`` = 7 arm joints, ``N_BODIES`` = 8 bodies incl. the base); a
-``model_file`` with another joint or body count is rejected at exitInitializationMode.
+Interface (docs/fmi.md section 2). The variable count is fixed when the FMU is built, by its
+default model (``N_JOINTS`` arm joints and ``N_BODIES`` bodies incl. the base, read from the
+bundled model at import: 7 and 8 for the SSRMS-type ``ssrms7.xml``, another arm's for an FMU built
+with ``freeswing build --model``); a ``model_file`` with another joint or body count is rejected at
+exitInitializationMode.
 
 What is specific to the plant (the shared life cycle, its Error/Discard rules and the round-off
 no-op are :class:`plant._vendor.adapter.ModelSlave`'s):
@@ -45,6 +47,7 @@ try:
     import plant as _plant_pkg
     from plant import DEFAULT_Q0, FreeFloatingPlant, PlantConfig, PlantError, describe_model
     from plant._vendor.adapter import ModelSlave
+    from plant._vendor.arm import DEFAULT_ARM_DESCRIPTION, DEFAULT_MODEL_FILE
     from plant._vendor.slave import INF as _INF
     from plant._vendor.slave import POSITIVE_MIN as _POS
     from plant._vendor.slave import expand_table, one_line
@@ -58,14 +61,19 @@ except ImportError as _exc:  # the host's Python lacks a dependency: say so, do 
     _MISSING = _fmuguard.missing_reason(_exc, "plant")
     ModelSlave, _INF, _POS = object, math.inf, math.ulp(0.0)  # (the table is unused then)
     DEFAULT_Q0 = (0.0,) * 7
+    DEFAULT_ARM_DESCRIPTION, DEFAULT_MODEL_FILE = None, "ssrms7.xml"
 
 __all__ = ["FreeFloatingManipulatorSlave", "N_JOINTS", "N_BODIES", "MODEL_NAME", "variables", "model_info"]
 
 MODEL_NAME = "FreeFloatingManipulator"
+#: the default model's structure (None without the package: the table is unused then)
+_INFO = describe_model(None) if _MISSING is None else None
 #: arm joints of the default model (the FMU's variable count is fixed at build time)
-N_JOINTS = 7
+N_JOINTS = _INFO.n_joints if _INFO else len(DEFAULT_Q0)
 #: bodies incl. the base (not the world) of the default model
-N_BODIES = 8
+N_BODIES = len(_INFO.body_names) if _INFO else N_JOINTS + 1
+#: the links after the base, as the body-scale descriptions name them ("link1..link7" for the SSRMS)
+_LINKS = f"{_INFO.body_names[1]}..{_INFO.body_names[-1]}" if _INFO else ""
 
 # ----------------------------------------------------------------------------- variable table
 # One row per base name: (name, type, size, causality, variability, unit, min, max, start, text)
@@ -112,7 +120,7 @@ _TABLE = (
         None,
         None,
         "",
-        "MJCF model file of the truth model; empty = the bundled ssrms7.xml (plant/models). "
+        f"MJCF model file of the truth model; empty = the bundled {DEFAULT_MODEL_FILE} (plant/models). "
         "Absolute, or relative to the host's working directory",
     ),
     (
@@ -161,7 +169,7 @@ _TABLE = (
         _POS,
         _INF,
         1.0,
-        "truth/nominal mass of body j (j = 1 is the base, then link1..link7)",
+        f"truth/nominal mass of body j (j = 1 is the base, then {_LINKS})",
     ),
     (
         "link_inertia_scale",
@@ -173,7 +181,7 @@ _TABLE = (
         _POS,
         _INF,
         1.0,
-        "truth/nominal principal inertia of body j (j = 1 is the base, then link1..link7)",
+        f"truth/nominal principal inertia of body j (j = 1 is the base, then {_LINKS})",
     ),
     (
         "dist_amplitude",
@@ -585,14 +593,16 @@ def _element(size, name: str, i: int) -> str:
     return f"joint {i + 1}"
 
 
+_SSRMS = "SSRMS-type 7-DOF arm on a 1000 kg spacecraft base"  # the bundled ssrms7.xml in words
+
+
 def model_info() -> dict:
     """Model-level metadata for the modelDescription (pure data)."""
     return dict(
         modelName=MODEL_NAME,
         description=(
-            "Free-floating space manipulator (SSRMS-type 7-DOF arm on a 1000 kg "
-            "spacecraft base) on MuJoCo, RK4; free-swinging joint failures, truth-model "
-            "mass/inertia scaling and joint-torque disturbances"
+            f"Free-floating space manipulator ({DEFAULT_ARM_DESCRIPTION or _SSRMS}) on MuJoCo, RK4; "
+            "free-swinging joint failures, truth-model mass/inertia scaling and joint-torque disturbances"
         ),
         canHandleVariableCommunicationStepSize=False,  # one step, a whole multiple of step_size
         canGetAndSetFMUstate=True,

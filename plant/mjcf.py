@@ -10,6 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ._vendor.arm import DEFAULT_MODEL_FILE, MODELS_DIR
 from .errors import PlantError
 
 __all__ = [
@@ -22,7 +23,8 @@ __all__ = [
     "scale_mass_properties",
 ]
 
-DEFAULT_MODEL = str(Path(__file__).resolve().parent / "models" / "ssrms7.xml")
+#: the bundled default model: ``models/ssrms7.xml``, or the arm the FMU was built for (``_vendor/arm.py``)
+DEFAULT_MODEL = str(MODELS_DIR / DEFAULT_MODEL_FILE)
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,7 @@ class ModelInfo:
 
 
 def resolve_model_file(model_file=None):
-    """Path of the MJCF to load: ``None`` or ``""`` gives the bundled ``ssrms7.xml``.
+    """Path of the MJCF to load: ``None`` or ``""`` gives the bundled default model (:data:`DEFAULT_MODEL`).
 
     Raises
     ------
