@@ -63,7 +63,7 @@ from pythonfmu.enums import Fmi2Status
 
 # stdlib + pythonfmu: importable whatever the host's Python lacks ("import controller_fmu" is lazy)
 from controller_fmu._vendor import fmuguard as _fmuguard
-from controller_fmu._vendor.arm import DEFAULT_MODEL_FILE, FLIGHT_ARMATURE_KGM2, default_passive, j_max
+from controller_fmu._vendor.arm import FLIGHT_ARMATURE_KGM2, default_passive, entry_arm, j_max
 
 _fmuguard.balance_find_class(globals(), locals())  # (pythonfmu's findClass drops one)
 
@@ -73,7 +73,6 @@ try:
     import controller_fmu as _ctrl_pkg
     from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
     from controller_fmu._vendor.adapter import ModelSlave
-    from controller_fmu._vendor.arm import DEFAULT_Q0, DEFAULT_Q0_DEG
     from controller_fmu._vendor.slave import INF as _INF
     from controller_fmu._vendor.slave import POSITIVE_MIN as _POS
     from controller_fmu._vendor.slave import all_finite, expand_table
@@ -89,20 +88,14 @@ try:
 except ImportError as _exc:  # the host's Python lacks a dependency: say so, do not crash
     _MISSING = _fmuguard.missing_reason(_exc, "controller_fmu")
     ModelSlave, _INF, _POS = object, math.inf, math.ulp(0.0)  # (the table is unused then)
-    DEFAULT_Q0 = DEFAULT_Q0_DEG = (0.0,) * 7
 
-__all__ = [
-    "SwingFailureControllerSlave",
-    "N_JOINTS",
-    "J_MAX",
-    "MODEL_NAME",
-    "variables",
-    "model_info",
-    "PARAMETER_FIELDS",
-]
+__all__ = ["SwingFailureControllerSlave", "N_JOINTS", "J_MAX", "MODEL_NAME", "variables", "model_info"]
+__all__ += ["PARAMETER_FIELDS"]
 
 MODEL_NAME = "SwingFailureController"
-N_JOINTS = NominalModel(None).n if _MISSING is None else len(DEFAULT_Q0)  # of the bundled nominal model
+_ARM = entry_arm(globals(), __file__, "controller_fmu", None if _MISSING else lambda p: {"n": NominalModel(p).n})
+DEFAULT_Q0, DEFAULT_Q0_DEG, DEFAULT_MODEL_FILE = _ARM["q0"], _ARM["q0_deg"], _ARM["model_file"]
+N_JOINTS = _ARM.get("n", len(DEFAULT_Q0))  # of this FMU's own bundled nominal model (read once: entry_arm)
 J_MAX = j_max(N_JOINTS)
 _FAILED = tuple(i + 1 in default_passive(N_JOINTS) for i in range(N_JOINTS))  # SSRMS: joints 4, 6
 #: start value = the ControllerConfig default of the field of the same name (one source of truth)
@@ -832,6 +825,8 @@ class SwingFailureControllerSlave(ModelSlave):
     model_name = MODEL_NAME
     package = "controller_fmu"
     input_error = ControllerError if _MISSING is None else Exception
+    bundled_model_file = f"models/{DEFAULT_MODEL_FILE}"
+    build = _ARM["build"]
     description = model_info()["description"]
     variables = staticmethod(variables)
 

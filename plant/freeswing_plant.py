@@ -40,14 +40,14 @@ from pythonfmu.enums import Fmi2Status
 
 # stdlib + pythonfmu: importable whatever the host's Python lacks ("import plant" is lazy)
 from plant._vendor import fmuguard as _fmuguard
+from plant._vendor.arm import entry_arm
 
 _fmuguard.balance_find_class(globals(), locals())  # (pythonfmu's findClass drops one)
 
 try:
     import plant as _plant_pkg
-    from plant import DEFAULT_Q0, FreeFloatingPlant, PlantConfig, PlantError, describe_model
+    from plant import FreeFloatingPlant, PlantConfig, PlantError, describe_model
     from plant._vendor.adapter import ModelSlave
-    from plant._vendor.arm import DEFAULT_ARM_DESCRIPTION, DEFAULT_MODEL_FILE
     from plant._vendor.slave import INF as _INF
     from plant._vendor.slave import POSITIVE_MIN as _POS
     from plant._vendor.slave import expand_table, one_line
@@ -60,20 +60,26 @@ try:
 except ImportError as _exc:  # the host's Python lacks a dependency: say so, do not crash
     _MISSING = _fmuguard.missing_reason(_exc, "plant")
     ModelSlave, _INF, _POS = object, math.inf, math.ulp(0.0)  # (the table is unused then)
-    DEFAULT_Q0 = (0.0,) * 7
-    DEFAULT_ARM_DESCRIPTION, DEFAULT_MODEL_FILE = None, "ssrms7.xml"
 
 __all__ = ["FreeFloatingManipulatorSlave", "N_JOINTS", "N_BODIES", "MODEL_NAME", "variables", "model_info"]
 
 MODEL_NAME = "FreeFloatingManipulator"
-#: the default model's structure (None without the package: the table is unused then)
-_INFO = describe_model(None) if _MISSING is None else None
+
+
+def _count(path) -> dict:
+    info = describe_model(str(path))
+    return {"n": info.n_joints, "bodies": info.body_names}
+
+
+#: this FMU's own default arm (its copy of plant/models, not the package a process imported first)
+_ARM = entry_arm(globals(), __file__, "plant", None if _MISSING else _count)
+DEFAULT_Q0, DEFAULT_MODEL_FILE = _ARM["q0"], _ARM["model_file"]
 #: arm joints of the default model (the FMU's variable count is fixed at build time)
-N_JOINTS = _INFO.n_joints if _INFO else len(DEFAULT_Q0)
+N_JOINTS = _ARM.get("n", len(DEFAULT_Q0))
 #: bodies incl. the base (not the world) of the default model
-N_BODIES = len(_INFO.body_names) if _INFO else N_JOINTS + 1
+N_BODIES = len(_ARM.get("bodies", ())) or N_JOINTS + 1
 #: the links after the base, as the body-scale descriptions name them ("link1..link7" for the SSRMS)
-_LINKS = f"{_INFO.body_names[1]}..{_INFO.body_names[-1]}" if _INFO else ""
+_LINKS = f"{_ARM['bodies'][1]}..{_ARM['bodies'][-1]}" if "bodies" in _ARM else ""
 
 # ----------------------------------------------------------------------------- variable table
 # One row per base name: (name, type, size, causality, variability, unit, min, max, start, text)
@@ -601,7 +607,7 @@ def model_info() -> dict:
     return dict(
         modelName=MODEL_NAME,
         description=(
-            f"Free-floating space manipulator ({DEFAULT_ARM_DESCRIPTION or _SSRMS}) on MuJoCo, RK4; "
+            f"Free-floating space manipulator ({_ARM['description'] or _SSRMS}) on MuJoCo, RK4; "
             "free-swinging joint failures, truth-model mass/inertia scaling and joint-torque disturbances"
         ),
         canHandleVariableCommunicationStepSize=False,  # one step, a whole multiple of step_size
@@ -640,6 +646,8 @@ class FreeFloatingManipulatorSlave(ModelSlave):
     model_name = MODEL_NAME
     package = "plant"
     input_error = PlantError if _MISSING is None else Exception
+    bundled_model_file = f"models/{DEFAULT_MODEL_FILE}"
+    build = _ARM["build"]
     description = model_info()["description"]
     variables = staticmethod(variables)
 

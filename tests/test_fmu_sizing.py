@@ -57,7 +57,8 @@ print(json.dumps(dict(
     q0=[r["start"] for r in p.variables() if r["base"] == "q0"],
     fs=[r["start"] for r in rows if r["base"] == "free_swinging"],
     alpha=sum(r["base"] == "alpha" for r in rows),
-    desc=p.model_info()["description"], scale=[r["description"] for r in p.variables() if r["base"] == "link_mass_scale"][0],
+    desc=p.model_info()["description"],
+    scale=[r["description"] for r in p.variables() if r["base"] == "link_mass_scale"][0],
 )))
 """
 

@@ -39,7 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     b = sub.add_parser("build", help="build and validate both FMUs and the SSP")
-    b.add_argument("--out", default="build", help="output directory (default: build)")
+    b.add_argument("--out", default=None, help="output directory (default: build; build/ARM with --model)")
+    b.add_argument("--model", default=None, help="build for this arm: ARM.xml (MJCF) or ARM.urdf (docs/arms.md)")
+    b.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
     b.add_argument("--force", action="store_true", help="rebuild even if the content hash is unchanged")
 
     s = sub.add_parser("simulate", help="one co-simulation of a scenario file")

@@ -1,4 +1,4 @@
-"""Building the two FMUs and the SSP: ``freeswing build [--out DIR] [--force]``.
+"""Building the two FMUs and the SSP: ``freeswing build [--model ARM [--end-effector BODY]] [--out DIR] [--force]``.
 
 Pipeline (one isolated worker process per FMU, both in parallel, then the parent):
 
@@ -19,6 +19,11 @@ Pipeline (one isolated worker process per FMU, both in parallel, then the parent
 8. *container*: :func:`verification.fmu.container.write_container_json` writes
    ``freeswing_container.json``, the same system for fmu-manipulation-toolbox's ``fmucontainer``
    (sequential, controller first, the SSP's parameters as start values).
+
+With ``--model`` (:mod:`verification.fmu.arm_build`) the arm is staged into both packages as their
+default model (``models/<arm>.xml`` and ``models/default.json``), so both FMUs are sized for it;
+the SSP carries the arm's task-1 case and ``arm.html`` / ``arm.png`` (joint table, home pose) are
+written next to the FMUs and into each FMU's ``documentation/``.
 
 Results are cached by a content hash of every input (package sources and models, these build
 modules, the SSP scenario, the versions of Python, pythonfmu, fmpy, mujoco, numpy) in
@@ -60,6 +65,8 @@ __all__ = [
     "CONTROLLER_FMU",
     "SSP_FILE",
     "CONTAINER_JSON",
+    "ARM_DOC",
+    "ARM_PNG",
 ]
 
 
@@ -68,6 +75,10 @@ CONTROLLER_FMU = "SwingFailureController.fmu"
 SSP_FILE = "freeswing.ssp"
 CONTAINER_JSON = "freeswing_container.json"
 _BUILD_FORMAT = 4  # bump when the build output changes without a source change
+_PACKAGE_FILES = "package_files.json"  # a worker's extra package files (another arm's model)
+#: a build for another arm (``--model``): its documentation page and home-pose drawing
+ARM_DOC = "arm.html"
+ARM_PNG = "arm.png"
 
 
 @dataclass(frozen=True)
@@ -182,7 +193,7 @@ def _sha256(path: Path) -> str:
 
 # ----------------------------------------------------------------------------- public API
 def build_fmus(
-    out_dir=None, *, force: bool = False, cache_dir=None, root=None, scenario=None, progress: bool = False
+    out_dir=None, *, force: bool = False, cache_dir=None, root=None, scenario=None, progress: bool = False, arm=None
 ) -> BuildResult:
     """Build (or take from the cache) both FMUs and the SSP.
 
@@ -202,6 +213,9 @@ def build_fmus(
         The SSP's parameter set (default :func:`verification.fmu.ssp.default_scenario`).
     progress : bool
         Show a rich progress display on stderr (only if stderr is a terminal).
+    arm : ArmBuild, optional
+        Build for this arm (:func:`verification.fmu.arm_build.arm_build`) instead of the SSRMS; the
+        default scenario is then the arm's (:meth:`ArmBuild.scenario`).
 
     Returns
     -------
@@ -216,16 +230,18 @@ def build_fmus(
 
     root = Path(root) if root else repo_root()
     cache = Path(cache_dir) if cache_dir else cache_root()
-    sc = scenario if scenario is not None else default_scenario()
-    digest = content_hash(root, scenario_source(sc))
+    sc = scenario if scenario is not None else (arm.scenario() if arm is not None else default_scenario())
+    digest = content_hash(root, scenario_source(sc) + (arm.hash_bytes() if arm is not None else b""))
     target = cache / digest[:20]
-    names = (PLANT_FMU, CONTROLLER_FMU, SSP_FILE, CONTAINER_JSON)
+    names: tuple = (PLANT_FMU, CONTROLLER_FMU, SSP_FILE, CONTAINER_JSON)
+    if arm is not None:
+        names += (ARM_DOC, ARM_PNG)
     cached = (not force) and all((target / n).is_file() for n in names) and (target / "manifest.json").is_file()
     display = _Progress(progress)
     failed = True
     try:
         if not cached:
-            _build_into(target, root, digest, sc, display)
+            _build_into(target, root, digest, sc, display, arm)
         else:
             display.note(f"unchanged sources (content hash {digest[:12]}): using the cache")
         files = {n: target / n for n in names}
@@ -244,9 +260,18 @@ def build_fmus(
 
 
 def build_cli_main(args) -> int:
-    """``freeswing build [--out DIR] [--force]``: build, validate, write the FMUs and the SSP."""
+    """``freeswing build [--model ARM [--end-effector BODY]] [--out DIR] [--force]``: build, validate,
+    write the FMUs and the SSP (for ``--model``: into ``build/<arm>`` unless ``--out`` says)."""
     t0 = time.perf_counter()
-    res = build_fmus(getattr(args, "out", None) or "build", force=bool(getattr(args, "force", False)), progress=True)
+    model, arm = getattr(args, "model", None), None
+    if model:
+        from .arm_build import arm_build
+
+        arm = arm_build(model, getattr(args, "end_effector", None))  # bad input: before anything is written
+    elif getattr(args, "end_effector", None):
+        raise FreeswingInputError("--end-effector: only with --model ARM")
+    out = getattr(args, "out", None) or ("build" if arm is None else str(Path("build") / Path(str(model)).stem))
+    res = build_fmus(out, force=bool(getattr(args, "force", False)), progress=True, arm=arm)
     how = "from the cache" if res.cached else "built"
     print(f"freeswing build: {how} in {time.perf_counter() - t0:.1f} s (content hash {res.content_hash[:12]})")
     for name, path in res.files.items():
@@ -261,7 +286,7 @@ def build_cli_main(args) -> int:
 
 
 # ----------------------------------------------------------------------------- parent side
-def _build_into(target: Path, root: Path, digest: str, scenario, display) -> None:
+def _build_into(target: Path, root: Path, digest: str, scenario, display, arm=None) -> None:
     from .container import write_container_json
     from .ssp import write_ssp
 
@@ -272,18 +297,24 @@ def _build_into(target: Path, root: Path, digest: str, scenario, display) -> Non
         for spec in FMU_SPECS:
             wd = work / spec.kind
             wd.mkdir()
+            if arm is not None:  # staged into the package by the worker
+                (wd / _PACKAGE_FILES).write_text(json.dumps(arm.package_files()))
             procs[spec.kind] = _Worker(spec, root, wd, digest, display)
-        for w in procs.values():
-            w.wait()
         out = work / "out"
         out.mkdir()
+        if arm is not None:
+            from ..arm import draw_arm
+
+            draw_arm(arm.model, out / ARM_PNG, title=f"{Path(arm.source).name} at its home pose")
+        for w in procs.values():
+            w.wait()
         validation = {}
         for spec in FMU_SPECS:
             w = procs[spec.kind]
             tid = display.task(f"{spec.model}: patch + validate", 2)
             meta = json.loads((w.workdir / "meta.json").read_text())
             dest = out / spec.filename
-            _assemble(spec, w.workdir, meta, dest, digest)
+            _assemble(spec, w.workdir, meta, dest, digest, arm)
             display.advance(tid)
             problems = _validate(dest)
             validation[spec.filename] = problems
@@ -295,6 +326,9 @@ def _build_into(target: Path, root: Path, digest: str, scenario, display) -> Non
         tid = display.task("freeswing.ssp + freeswing_container.json: system + parameter set", 1)
         write_ssp(out / SSP_FILE, out / PLANT_FMU, out / CONTROLLER_FMU, scenario)
         write_container_json(out / CONTAINER_JSON, out / PLANT_FMU, out / CONTROLLER_FMU, scenario)
+        if arm is not None:
+            built = (PLANT_FMU, CONTROLLER_FMU, SSP_FILE, CONTAINER_JSON, ARM_PNG)
+            (out / ARM_DOC).write_text(arm.page(built, ARM_PNG))
         display.advance(tid)
         manifest = {
             "content_hash": digest,
@@ -316,7 +350,7 @@ def _validate(path: Path) -> list:
     return list(validate_fmu(str(path)))
 
 
-def _assemble(spec: FmuSpec, workdir: Path, meta: dict, dest: Path, digest: str) -> None:
+def _assemble(spec: FmuSpec, workdir: Path, meta: dict, dest: Path, digest: str, arm=None) -> None:
     """pythonfmu's archive + patched modelDescription + documentation + extra/reference."""
     from pythonfmu import __version__ as pfmu_version
 
@@ -339,13 +373,21 @@ def _assemble(spec: FmuSpec, workdir: Path, meta: dict, dest: Path, digest: str)
                 if item.filename == "modelDescription.xml" or item.filename.startswith("documentation/"):
                     continue
                 zout.writestr(item, zin.read(item.filename))
-            mjcf = workdir / "stage" / spec.package / "models" / "ssrms7.xml"
+            mjcf = workdir / "stage" / spec.package / "models" / (arm.model_file if arm else "ssrms7.xml")
             zout.writestr(
                 "documentation/index.html",
                 fmu_docs.index_html(
-                    spec.kind, meta["variables"], meta["info"], __version__, mjcf=mjcf if mjcf.is_file() else None
+                    spec.kind,
+                    meta["variables"],
+                    meta["info"],
+                    __version__,
+                    mjcf=mjcf if mjcf.is_file() else None,
+                    arm=arm.doc_terms() if arm is not None else None,
                 ),
             )
+            if arm is not None:
+                zout.writestr(f"documentation/{ARM_DOC}", arm.page((f"{spec.model}.fmu", ARM_PNG), ARM_PNG))
+                zout.write(dest.parent / ARM_PNG, f"documentation/{ARM_PNG}")
             zout.writestr("documentation/externalDependencies.txt", fmu_docs.external_dependencies(spec.kind))
             zout.writestr("documentation/licenses/LICENSE.txt", fmu_docs.LICENSE_TEXT)
             for f in sorted((workdir / "reference").iterdir()):
@@ -458,11 +500,15 @@ def _worker_main(argv) -> None:
             continue
         (pkg_dst / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(f, pkg_dst / rel)
+    extra = workdir / _PACKAGE_FILES  # another arm: its model and manifest (verification.fmu.arm_build)
+    for rel, text in (json.loads(extra.read_text()) if extra.is_file() else {}).items():
+        (pkg_dst / rel).write_text(text)
     entry = stage / f"{spec.entry}.py"
     shutil.copy2(root / spec.package / f"{spec.entry}.py", entry)
     _ship_jit_cache(stage, spec.package)
 
     print("@@ build", flush=True)
+    sys.path.insert(0, str(stage))  # the metadata and the reference come from the staged package
     from pythonfmu import FmuBuilder
 
     raw = workdir / "raw"
@@ -474,6 +520,9 @@ def _worker_main(argv) -> None:
     import importlib
 
     mod = importlib.import_module(spec.entry)
+    pkg = importlib.import_module(spec.package)
+    where = (str(mod.__file__), str(pkg.__file__))  # the staged package, not the repository's
+    assert Path(where[0]).parent == stage and Path(where[1]).parent == pkg_dst, where
     variables, info = mod.variables(), mod.model_info()
 
     print("@@ reference", flush=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import html
 import math
 import sys
+from pathlib import Path
 
 __all__ = ["index_html", "external_dependencies", "LICENSE_TEXT"]
 
@@ -40,8 +41,8 @@ table{border-collapse:collapse;font-size:.9em}td,th{border:1px solid #ccc;paddin
 vertical-align:top}th{background:#eee}h1{font-size:1.6em}h2{font-size:1.25em;margin-top:1.6em}"""
 
 _PLANT_BODY = """
-<p>The truth physics of a free-floating space manipulator: an SSRMS-type 7-DOF arm on a
-1000&nbsp;kg spacecraft base (MuJoCo, fixed-step RK4, zero gravity, no contacts). Joints can fail
+<p>The truth physics of a free-floating space manipulator: {arm}
+(MuJoCo, fixed-step RK4, zero gravity, no contacts). Joints can fail
 free-swinging; the truth model can differ from the nominal one by mass/inertia scale factors; a
 sinusoidal joint-torque disturbance acts on the active joints.</p>
 <h2>Equations</h2>
@@ -63,11 +64,11 @@ centre of mass fixed; kinetic energy constant without torque.</p>
 <li>Joint i turns about the local z axis of its body; angles in rad, SI units throughout
 (the modelDescription offers deg as display unit).</li>
 <li>Momentum about the initial system centre of mass, inertial frame.</li>
-<li><code>link_mass_scale[j]</code>, <code>link_inertia_scale[j]</code>: j = 1 the base, j = 2..8
-link1..link7.</li></ul>
+<li><code>link_mass_scale[j]</code>, <code>link_inertia_scale[j]</code>: j = 1 the base, j = 2..{b}
+{links}.</li></ul>
 <h2>Fixed size</h2>
 <p>The variable count is fixed when the FMU is built: {n} joints, {b} bodies (the default model
-<code>ssrms7.xml</code>). A <code>model_file</code> with another structure is rejected at
+<code>{model}</code>). A <code>model_file</code> with another structure is rejected at
 initialisation with a logged reason.</p>
 """
 
@@ -207,13 +208,21 @@ def mjcf_table(path) -> str:
     )
     body = "\n".join("<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in r) + "</tr>" for r in rows)
     return (
-        f"<h2>Default model parameters</h2><p>From the bundled <code>ssrms7.xml</code>: each "
+        f"<h2>Default model parameters</h2><p>From the bundled <code>{html.escape(Path(path).name)}</code>: each "
         f"joint turns about the local z axis of its body; the end effector is the site "
         f"<code>eef</code> of the last link.</p><table><tr>{head}</tr>\n{body}</table>"
     )
 
 
-def index_html(kind: str, variables: list, info: dict, version: str, mjcf=None) -> str:
+#: the plant page's arm for the bundled ssrms7.xml (``index_html(arm=...)`` for another arm)
+_SSRMS = {
+    "arm": "an SSRMS-type 7-DOF arm on a 1000&nbsp;kg spacecraft base",
+    "links": "link1..link7",
+    "model": "ssrms7.xml",
+}
+
+
+def index_html(kind: str, variables: list, info: dict, version: str, mjcf=None, arm=None) -> str:
     """The FMU's ``documentation/index.html``.
 
     Parameters
@@ -225,9 +234,14 @@ def index_html(kind: str, variables: list, info: dict, version: str, mjcf=None) 
         Package version.
     mjcf : path, optional
         The bundled default MJCF (its body table is printed).
+    arm : dict, optional
+        The plant page's ``arm`` (in words, HTML), ``links`` (the bodies after the base) and
+        ``model`` (file name) of another arm; None = the SSRMS's.
     """
     if kind == "plant":
         body = _PLANT_BODY.replace("{n}", str(info["n_joints"])).replace("{b}", str(info["n_bodies"]))
+        for key, value in (arm or _SSRMS).items():
+            body = body.replace("{" + key + "}", value)
     else:
         body = _CTRL_BODY.replace("{n}", str(info["n_joints"])).replace("{j}", str(info["j_max"]))
     name = html.escape(info["modelName"])

@@ -78,8 +78,9 @@ def reference_plant(ref: Path, model: str, variables) -> None:
 
     n = sum(1 for r in variables if r["base"] == "tau")
     t_in = np.round(np.arange(0.0, _REF_T + _REF_GRID / 2, _REF_GRID), 12)
-    amp = np.array([40.0, 150.0, 150.0, 80.0, 20.0, 15.0, 5.0])[:n]
-    freq = np.array([0.5, 0.7, 0.4, 0.9, 1.1, 1.3, 1.7])[:n]
+    # the SSRMS's seven (amplitude N.m, frequency Hz), repeated for a longer arm
+    amp = np.resize([40.0, 150.0, 150.0, 80.0, 20.0, 15.0, 5.0], n)
+    freq = np.resize([0.5, 0.7, 0.4, 0.9, 1.1, 1.3, 1.7], n)
     u_in = amp * np.sin(2 * np.pi * freq * t_in[:, None])
     in_cols = [f"tau[{i + 1}]" for i in range(n)]
     cols = _columns(variables, REFERENCE_SIGNALS["plant"])
