@@ -67,6 +67,7 @@ def test_the_arm_is_both_fmus_default_model_and_documented(srms6):
     page = srms6.files[ARM_DOC].read_text()
     assert "J_MAX = 4" in page and "joints 3, 5 failed" in page
     assert srms6.files[ARM_PNG].stat().st_size > 10_000
+    assert srms6.files["srms6.xml"].read_text() == mjcf
     ssd = zipfile.ZipFile(srms6.ssp).read("SystemStructure.ssd").decode()
     assert 'name="q0[6]"' in ssd and 'name="q0[7]"' not in ssd
 

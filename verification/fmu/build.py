@@ -22,8 +22,8 @@ Pipeline (one isolated worker process per FMU, both in parallel, then the parent
 
 With ``--model`` (:mod:`verification.fmu.arm_build`) the arm is staged into both packages as their
 default model (``models/<arm>.xml`` and ``models/default.json``), so both FMUs are sized for it;
-the SSP carries the arm's task-1 case and ``arm.html`` / ``arm.png`` (joint table, home pose) are
-written next to the FMUs and into each FMU's ``documentation/``.
+the SSP carries the arm's task-1 case; ``arm.html`` / ``arm.png`` (joint table, home pose) are
+written next to the FMUs and into each FMU's ``documentation/``, and the arm's MJCF next to them.
 
 Results are cached by a content hash of every input (package sources and models, these build
 modules, the SSP scenario, the versions of Python, pythonfmu, fmpy, mujoco, numpy) in
@@ -235,7 +235,7 @@ def build_fmus(
     target = cache / digest[:20]
     names: tuple = (PLANT_FMU, CONTROLLER_FMU, SSP_FILE, CONTAINER_JSON)
     if arm is not None:
-        names += (ARM_DOC, ARM_PNG)
+        names += (ARM_DOC, ARM_PNG, arm.model_file)
     cached = (not force) and all((target / n).is_file() for n in names) and (target / "manifest.json").is_file()
     display = _Progress(progress)
     failed = True
@@ -306,6 +306,7 @@ def _build_into(target: Path, root: Path, digest: str, scenario, display, arm=No
             from ..arm import draw_arm
 
             draw_arm(arm.model, out / ARM_PNG, title=f"{Path(arm.source).name} at its home pose")
+            (out / arm.model_file).write_text(arm.mjcf)  # the model the FMUs carry (a scenario's model_file)
         for w in procs.values():
             w.wait()
         validation = {}
@@ -327,7 +328,7 @@ def _build_into(target: Path, root: Path, digest: str, scenario, display, arm=No
         write_ssp(out / SSP_FILE, out / PLANT_FMU, out / CONTROLLER_FMU, scenario)
         write_container_json(out / CONTAINER_JSON, out / PLANT_FMU, out / CONTROLLER_FMU, scenario)
         if arm is not None:
-            built = (PLANT_FMU, CONTROLLER_FMU, SSP_FILE, CONTAINER_JSON, ARM_PNG)
+            built = (PLANT_FMU, CONTROLLER_FMU, SSP_FILE, CONTAINER_JSON, ARM_PNG, arm.model_file)
             (out / ARM_DOC).write_text(arm.page(built, ARM_PNG))
         display.advance(tid)
         manifest = {
