@@ -9,6 +9,7 @@ FMUs of one arm build (the FMU refuses, with a logged reason, to run next to ano
 """
 
 import json
+import math
 import subprocess
 import sys
 import zipfile
@@ -137,3 +138,23 @@ def test_bad_arm_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, text, 
 def test_end_effector_needs_a_model(tmp_path, capsys):
     assert cli.main(["build", "--end-effector", "tool0", "--out", str(tmp_path / "o")]) == 2
     assert "--end-effector" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_an_mjcf_written_from_the_urdf_builds_the_same_fmus(tmp_path):
+    """The arm read back from its own MJCF stages the same files (so the same content hash)."""
+    urdf = arm_build(SRMS6, "tool0")
+    mjcf = tmp_path / "srms6.xml"
+    mjcf.write_text(urdf.mjcf)
+    again = arm_build(mjcf)
+    assert again.package_files() == urdf.package_files() and again.hash_bytes() == urdf.hash_bytes()
+
+
+@pytest.mark.parametrize(
+    "name,n,failed,j_max", [("arm3", 3, (2,), 1), ("srms6", 6, (3, 5), 4), ("arm10", 10, (7, 9), 6)]
+)
+def test_the_ssp_case_of_each_test_arm(name, n, failed, j_max):
+    arm = arm_build(ROOT / "tests" / "data" / "arms" / f"{name}.urdf", "tool0" if name == "srms6" else None)
+    sc = arm.scenario()
+    assert (arm.n, arm.j_max, sc.n, sc.failed_joints, sc.task) == (n, j_max, n, failed, 1)
+    assert sc.target == pytest.approx([sc.q0[j - 1] + math.radians(20.0) for j in failed])
+    assert sc.controller == "AFTSMC" and sc.is_paper_arm and not sc.hardware
