@@ -25,6 +25,10 @@ the ideal-profile scenario: the plant FMU in DIR (built before a change) against
 (the controller FMU the current one in both), and the master's truth reads skipped (the plant's
 hardware model off: the truth equals the measurement) against read (the decision forced off).
 
+``--model ARM [--end-effector BODY]``: the same runs for another arm (``freeswing build --model``,
+docs/arms.md): its FMUs, its SSP case (the scenario names the arm's MJCF, so the in-process run
+loads the same arm) over ``duration_s``.
+
 The last line is ``realtime_factor=<simulated s per wall s, co-sim> overhead_ratio=<co-sim wall /
 in-process wall>``.
 """
@@ -155,9 +159,18 @@ def main(argv=None):
     ap.add_argument("--profiles", action="store_true", help="only the nominal-vs-ideal hardware profile comparison")
     ap.add_argument("--levers", metavar="DIR", help="only the speed levers: the plant FMU in DIR against the current")
     ap.add_argument("--runs", type=int, default=5, help="interleaved runs of --profiles / --levers (5)")
+    ap.add_argument("--model", help="another arm (URDF or MJCF): its FMUs and its SSP case")
+    ap.add_argument("--end-effector", dest="end_effector", help="--model: end-effector link or body")
     a = ap.parse_args(argv)
-    sc = default_scenario().replace(duration=float(a.duration))
-    fmus = build_fmus()
+    if a.model:
+        from verification.fmu.arm_build import arm_build
+
+        arm = arm_build(a.model, a.end_effector)
+        fmus = build_fmus(arm=arm)
+        sc = arm.scenario().replace(duration=float(a.duration), model_file=str(fmus.directory / arm.model_file))
+    else:
+        sc = default_scenario().replace(duration=float(a.duration))
+        fmus = build_fmus()
     pair = (fmus.plant, fmus.controller)
     if a.profiles or a.levers:
         if a.profiles:
