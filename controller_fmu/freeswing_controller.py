@@ -2,52 +2,46 @@
 
 A thin adapter: it maps FMI variables onto one :class:`controller_fmu.SwingFailureController`
 and nothing else. The control law lives in the ``controller_fmu`` package, bundled in the FMU's
-``resources/controller_fmu/`` (with its nominal ``models/ssrms7.xml``), so the FMU runs outside
+``resources/controller_fmu/`` (with its nominal model in ``models/``), so the FMU runs outside
 this repository. The module name is unique (``freeswing_controller``): every pythonfmu FMU in a
 process shares one interpreter and one ``sys.modules``.
 
-Interface (docs/fmi.md section 3). Sizes fixed at build time by the bundled nominal model:
-``N_JOINTS`` arm joints (index i; 7 on the SSRMS), ``J_MAX`` = :func:`controller_fmu._vendor.arm.j_max`
-controlled-variable slots (index j; 4 on the SSRMS: task 2 with one passive joint). Slots j > m are
-unused (parameters ignored, outputs 0); m > J_MAX is rejected at initialisation.
+Interface (docs/fmi.md section 3). Sizes fixed at build time by the bundled nominal model: ``N_JOINTS`` arm joints
+(index i; 7 on the SSRMS), ``J_MAX`` = :func:`controller_fmu._vendor.arm.j_max` controlled-variable slots (index j; 4
+on the SSRMS: task 2 with one passive joint). Slots j > m are unused (parameters ignored, outputs 0); m > J_MAX is
+rejected at initialisation.
 
 Task 2 channel order: j = 1 the passive joint, j = 2..4 the base attitude components x, y, z.
 
-Timing: a sampled (digital) controller. ``doStep(t_k, h)`` samples the inputs (the plant outputs
-at t_k), computes the torque and holds it: after the step the outputs are the torque to apply
-over [t_k, t_k + h]. Outputs therefore have no direct feedthrough (``dependencies=""``): a
-Gauss-Seidel master steps the controller first, then the plant; a Jacobi master (libcosim) gives
-the plant the previous step's torque, i.e. one communication step of delay.
+Timing: a sampled (digital) controller. ``doStep(t_k, h)`` samples the inputs (the plant outputs at t_k), computes the
+torque and holds it: after the step the outputs are the torque to apply over [t_k, t_k + h]. Outputs therefore have no
+direct feedthrough (``dependencies=""``): a Gauss-Seidel master steps the controller first, then the plant; a Jacobi
+master (libcosim) gives the plant the previous step's torque, i.e. one communication step of delay. Sampled, so
+``canHandleVariableCommunicationStepSize="false"``: every step must equal ``control_step`` (to 1e-9 relative,
+round-off of the master's clock), else it is a Discard.
 
-The life cycle (bad parameters logged with status Error at exitInitializationMode, then every
-``doStep`` a Discard with that reason; non-finite inputs (beyond a short dropout, below) and any
-numerical trouble a Discard; the round-off no-op; nothing raised into pythonfmu) is
-:class:`controller_fmu._vendor.adapter.ModelSlave`'s.
+The life cycle (bad parameters logged with status Error at exitInitializationMode, then every ``doStep`` a Discard
+with that reason; non-finite inputs (beyond a short dropout, below) and any numerical trouble a Discard; the round-off
+no-op; nothing raised into pythonfmu) is :class:`controller_fmu._vendor.adapter.ModelSlave`'s.
 
-Sampled, so ``canHandleVariableCommunicationStepSize="false"``: every step must equal
-``control_step`` (to 1e-9 relative, round-off of the master's clock), else it is a Discard.
-
-Before the first exchange: the inputs start at physical values (the arm's home angles, zero
-rates, ``base_quat`` = (1, 0, 0, 0)). A master that writes zeros into every input before it has
-any plant output (fmpy's ``simulate_ssp`` does, at t = start) gives a measurement that no plant
-produces (``|base_quat|`` = 0): until the first valid measurement such an all-zero sample is
-skipped with a warning and the outputs hold their start values (zero torque). After that, an
-invalid measurement is a Discard, with one exception:
+Before the first exchange: the inputs start at physical values (the arm's home angles, zero rates, ``base_quat`` =
+(1, 0, 0, 0)). A master that writes zeros into every input before it has any plant output (fmpy's ``simulate_ssp``
+does, at t = start) gives a measurement that no plant produces (``|base_quat|`` = 0): until the first valid
+measurement such an all-zero sample is skipped with a warning and the outputs hold their start values (zero torque).
+After that, an invalid measurement is a Discard, with one exception:
 
 * a short dropout: a non-finite measured input takes that channel's last valid value for at most
   10 ms, with one Warning naming the channel and the time; a longer one, or one in the first
   sampled step, is a Discard (:mod:`controller_fmu.input_hold` states the rule).
-Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system
-sends, e.g. the plant's ``failed[i]``); their values at exitInitializationMode are the initial
-passive set (start: ``default_passive``, on the SSRMS the paper's task 1, joints 4 and 6). A joint
-whose input turns true joins the passive set (a free-swinging failure is permanent: a false input
-takes no joint out, so a plant that reports a configured failure later changes nothing); the
-controller reconfigures in the sampled step that sees a new set
-(:meth:`controller_fmu.SwingFailureController.set_failed`); a skipped all-zero sample never
-reconfigures. A set that needs more than ``J_MAX`` controlled
-variables, or that the controller refuses, is a logged Error and a Discard (the instance
-unusable). Every new controller warning (e.g. an infeasible set: the active joints brought to rest
-and held) is logged as a Warning.
+Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system sends, e.g. the plant's
+``failed[i]``); their values at exitInitializationMode are the initial passive set (start: ``default_passive``, on the
+SSRMS the paper's task 1, joints 4 and 6). A joint whose input turns true joins the passive set (a free-swinging
+failure is permanent: a false input takes no joint out, so a plant that reports a configured failure later changes
+nothing); the controller reconfigures in the sampled step that sees a new set
+(:meth:`controller_fmu.SwingFailureController.set_failed`); a skipped all-zero sample never reconfigures. A set that
+needs more than ``J_MAX`` controlled variables, or that the controller refuses, is a logged Error and a Discard (the
+instance unusable). Every new controller warning (e.g. an infeasible set: the active joints brought to rest and held)
+is logged as a Warning.
 
 No FMU state get/set: the controller object offers no full-state snapshot.
 """
