@@ -2,42 +2,37 @@
 
 A thin adapter: it maps FMI variables onto one :class:`controller_fmu.SwingFailureController`
 and nothing else. The control law lives in the ``controller_fmu`` package, bundled in the FMU's
-``resources/controller_fmu/`` (with its nominal ``models/ssrms7.xml``), so the FMU runs outside
+``resources/controller_fmu/`` (with its nominal model in ``models/``), so the FMU runs outside
 this repository. The module name is unique (``freeswing_controller``): every pythonfmu FMU in a
 process shares one interpreter and one ``sys.modules``.
 
-Interface (docs/fmi.md section 3). Fixed sizes, set when the FMU is built:
-
-* ``N_JOINTS`` = 7 arm joints (index i);
-* ``J_MAX`` = 4 controlled-variable slots (index j): the largest m of the paper's two tasks
-  (task 1: one per passive joint, up to 3 on a 7-joint arm; task 2: 1 passive joint + 3 base
-  attitude components). Slots j > m are unused: parameters there are ignored, outputs stay 0.
-  A configuration with m > 4 (task 2 with two passive joints) is rejected at initialisation.
+Interface (docs/fmi.md section 3). Sizes fixed at build time by the bundled nominal model: ``N_JOINTS`` arm joints
+(index i; 7 on the SSRMS), ``J_MAX`` = :func:`controller_fmu._vendor.arm.j_max` controlled-variable slots (index j; 4
+on the SSRMS: task 2 with one passive joint). Slots j > m are unused (parameters ignored, outputs 0); m > J_MAX is
+rejected at initialisation.
 
 Task 2 channel order: j = 1 the passive joint, j = 2..4 the base attitude components x, y, z.
 
 Timing (docs/fmi.md §3.4): a sampled controller, no direct feedthrough; every communication
 step must equal ``control_step`` (to 1e-9 relative), else it is a Discard.
 
-The life cycle (bad parameters logged with status Error at exitInitializationMode, then every
-``doStep`` a Discard with that reason; non-finite inputs (beyond a short dropout, below) and any
-numerical trouble a Discard; the round-off no-op; nothing raised into pythonfmu) is
-:class:`controller_fmu._vendor.adapter.ModelSlave`'s.
+The life cycle (bad parameters logged with status Error at exitInitializationMode, then every ``doStep`` a Discard
+with that reason; non-finite inputs (beyond a short dropout, below) and any numerical trouble a Discard; the round-off
+no-op; nothing raised into pythonfmu) is :class:`controller_fmu._vendor.adapter.ModelSlave`'s.
 
 Before the first exchange, and a short dropout: the measurements the controller skips or holds
 instead of a Discard are docs/fmi.md §4.3's (an all-zero sample before the first valid one; a
 non-finite channel held for at most 10 ms, :mod:`controller_fmu.input_hold`).
 
-Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system
-sends, e.g. the plant's ``failed[i]``); their values at exitInitializationMode are the initial
-passive set (start: the paper's task 1, joints 4 and 6). A joint whose input turns true joins the
-passive set (a free-swinging failure is permanent: a false input takes no joint out, so a plant
-that reports a configured failure later changes nothing); the controller reconfigures in the
-sampled step that sees a new set (:meth:`controller_fmu.SwingFailureController.set_failed`); a
-skipped all-zero sample never reconfigures. A set that needs more than ``J_MAX`` controlled
-variables, or that the controller refuses, is a logged Error and a Discard (the instance
-unusable). Every new controller warning (e.g. an infeasible set: the active joints brought to rest
-and held) is logged as a Warning.
+Failures at run time: ``free_swinging[i]`` are Boolean inputs (what a fault-detection system sends, e.g. the plant's
+``failed[i]``); their values at exitInitializationMode are the initial passive set (start: ``default_passive``, on the
+SSRMS the paper's task 1, joints 4 and 6). A joint whose input turns true joins the passive set (a free-swinging
+failure is permanent: a false input takes no joint out, so a plant that reports a configured failure later changes
+nothing); the controller reconfigures in the sampled step that sees a new set
+(:meth:`controller_fmu.SwingFailureController.set_failed`); a skipped all-zero sample never reconfigures. A set that
+needs more than ``J_MAX`` controlled variables, or that the controller refuses, is a logged Error and a Discard (the
+instance unusable). Every new controller warning (e.g. an infeasible set: the active joints brought to rest and held)
+is logged as a Warning.
 
 No FMU state get/set: the controller object offers no full-state snapshot.
 """
@@ -53,7 +48,7 @@ from pythonfmu.enums import Fmi2Status
 
 # stdlib + pythonfmu: importable whatever the host's Python lacks ("import controller_fmu" is lazy)
 from controller_fmu._vendor import fmuguard as _fmuguard
-from controller_fmu._vendor.arm import FLIGHT_ARMATURE_KGM2
+from controller_fmu._vendor.arm import FLIGHT_ARMATURE_KGM2, default_passive, entry_arm, j_max
 
 _fmuguard.balance_find_class(globals(), locals())  # (pythonfmu's findClass drops one)
 
@@ -63,11 +58,11 @@ try:
     import controller_fmu as _ctrl_pkg
     from controller_fmu import ControllerConfig, ControllerError, SwingFailureController
     from controller_fmu._vendor.adapter import ModelSlave
-    from controller_fmu._vendor.arm import DEFAULT_Q0, DEFAULT_Q0_DEG
     from controller_fmu._vendor.slave import INF as _INF
     from controller_fmu._vendor.slave import POSITIVE_MIN as _POS
     from controller_fmu._vendor.slave import all_finite, expand_table
     from controller_fmu.input_hold import InputHold
+    from controller_fmu.nominal import NominalModel
 
     # Import every submodule now (some are imported lazily, e.g. the baseline design): all FMUs
     # of a process share sys.modules, and the folder the package was first imported from
@@ -78,22 +73,16 @@ try:
 except ImportError as _exc:  # the host's Python lacks a dependency: say so, do not crash
     _MISSING = _fmuguard.missing_reason(_exc, "controller_fmu")
     ModelSlave, _INF, _POS = object, math.inf, math.ulp(0.0)  # (the table is unused then)
-    DEFAULT_Q0 = DEFAULT_Q0_DEG = (0.0,) * 7
 
-__all__ = [
-    "SwingFailureControllerSlave",
-    "N_JOINTS",
-    "J_MAX",
-    "MODEL_NAME",
-    "variables",
-    "model_info",
-    "PARAMETER_FIELDS",
-]
+__all__ = ["SwingFailureControllerSlave", "N_JOINTS", "J_MAX", "MODEL_NAME", "variables", "model_info"]
+__all__ += ["PARAMETER_FIELDS"]
 
 MODEL_NAME = "SwingFailureController"
-N_JOINTS = 7
-J_MAX = 4
-_FAILED = (False, False, False, True, False, True, False)  # the paper's task 1: joints 4, 6
+_ARM = entry_arm(globals(), __file__, "controller_fmu", None if _MISSING else lambda p: {"n": NominalModel(p).n})
+DEFAULT_Q0, DEFAULT_Q0_DEG, DEFAULT_MODEL_FILE = _ARM["q0"], _ARM["q0_deg"], _ARM["model_file"]
+N_JOINTS = _ARM.get("n", len(DEFAULT_Q0))  # of this FMU's own bundled nominal model (read once: entry_arm)
+J_MAX = j_max(N_JOINTS)
+_FAILED = tuple(i + 1 in default_passive(N_JOINTS) for i in range(N_JOINTS))  # SSRMS: joints 4, 6
 #: start value = the ControllerConfig default of the field of the same name (one source of truth)
 _CFG = object()
 _CONFIG_DEFAULTS = {} if _MISSING else {f.name: f.default for f in dataclasses.fields(ControllerConfig)}
@@ -142,7 +131,7 @@ _TABLE = (
         None,
         None,
         "",
-        "nominal MJCF of the controller; empty = the bundled nominal ssrms7.xml (controller_fmu/models)",
+        f"nominal MJCF of the controller; empty = the bundled nominal {DEFAULT_MODEL_FILE} (controller_fmu/models)",
     ),
     (
         "free_swinging",
@@ -834,6 +823,8 @@ class SwingFailureControllerSlave(ModelSlave):
     model_name = MODEL_NAME
     package = "controller_fmu"
     input_error = ControllerError if _MISSING is None else Exception
+    bundled_model_file = f"models/{DEFAULT_MODEL_FILE}"
+    build = _ARM["build"]
     description = model_info()["description"]
     variables = staticmethod(variables)
 

@@ -5,9 +5,11 @@ The physics lives in the ``plant`` package, which the FMU bundles in ``resources
 FMU runs outside this repository. The module name is unique (``freeswing_plant``) because every
 pythonfmu FMU in a process shares one interpreter and one ``sys.modules``.
 
-Interface (docs/fmi.md section 2). The variable count is fixed when the FMU is built, for the
-default model (``N_JOINTS`` = 7 arm joints, ``N_BODIES`` = 8 bodies incl. the base); a
-``model_file`` with another joint or body count is rejected at exitInitializationMode.
+Interface (docs/fmi.md section 2). The variable count is fixed when the FMU is built, by its
+default model (``N_JOINTS`` arm joints and ``N_BODIES`` bodies incl. the base, read from the
+bundled model at import: 7 and 8 for the SSRMS-type ``ssrms7.xml``, another arm's for an FMU built
+with ``freeswing build --model``); a ``model_file`` with another joint or body count is rejected at
+exitInitializationMode.
 
 What is specific to the plant (the shared life cycle, its Error/Discard rules and the round-off
 no-op are :class:`plant._vendor.adapter.ModelSlave`'s):
@@ -38,12 +40,13 @@ from pythonfmu.enums import Fmi2Status
 
 # stdlib + pythonfmu: importable whatever the host's Python lacks ("import plant" is lazy)
 from plant._vendor import fmuguard as _fmuguard
+from plant._vendor.arm import entry_arm
 
 _fmuguard.balance_find_class(globals(), locals())  # (pythonfmu's findClass drops one)
 
 try:
     import plant as _plant_pkg
-    from plant import DEFAULT_Q0, FreeFloatingPlant, PlantConfig, PlantError, describe_model
+    from plant import FreeFloatingPlant, PlantConfig, PlantError, describe_model
     from plant._vendor.adapter import ModelSlave
     from plant._vendor.slave import INF as _INF
     from plant._vendor.slave import POSITIVE_MIN as _POS
@@ -57,15 +60,26 @@ try:
 except ImportError as _exc:  # the host's Python lacks a dependency: say so, do not crash
     _MISSING = _fmuguard.missing_reason(_exc, "plant")
     ModelSlave, _INF, _POS = object, math.inf, math.ulp(0.0)  # (the table is unused then)
-    DEFAULT_Q0 = (0.0,) * 7
 
 __all__ = ["FreeFloatingManipulatorSlave", "N_JOINTS", "N_BODIES", "MODEL_NAME", "variables", "model_info"]
 
 MODEL_NAME = "FreeFloatingManipulator"
+
+
+def _count(path) -> dict:
+    info = describe_model(str(path))
+    return {"n": info.n_joints, "bodies": info.body_names}
+
+
+#: this FMU's own default arm (its copy of plant/models, not the package a process imported first)
+_ARM = entry_arm(globals(), __file__, "plant", None if _MISSING else _count)
+DEFAULT_Q0, DEFAULT_MODEL_FILE = _ARM["q0"], _ARM["model_file"]
 #: arm joints of the default model (the FMU's variable count is fixed at build time)
-N_JOINTS = 7
+N_JOINTS = _ARM.get("n", len(DEFAULT_Q0))
 #: bodies incl. the base (not the world) of the default model
-N_BODIES = 8
+N_BODIES = len(_ARM.get("bodies", ())) or N_JOINTS + 1
+#: the links after the base, as the body-scale descriptions name them ("link1..link7" for the SSRMS)
+_LINKS = f"{_ARM['bodies'][1]}..{_ARM['bodies'][-1]}" if "bodies" in _ARM else ""
 
 # ----------------------------------------------------------------------------- variable table
 # One row per base name: (name, type, size, causality, variability, unit, min, max, start, text)
@@ -112,7 +126,7 @@ _TABLE = (
         None,
         None,
         "",
-        "MJCF model file of the truth model; empty = the bundled ssrms7.xml (plant/models). "
+        f"MJCF model file of the truth model; empty = the bundled {DEFAULT_MODEL_FILE} (plant/models). "
         "Absolute, or relative to the host's working directory",
     ),
     (
@@ -161,7 +175,7 @@ _TABLE = (
         _POS,
         _INF,
         1.0,
-        "truth/nominal mass of body j (j = 1 is the base, then link1..link7)",
+        f"truth/nominal mass of body j (j = 1 is the base, then {_LINKS})",
     ),
     (
         "link_inertia_scale",
@@ -173,7 +187,7 @@ _TABLE = (
         _POS,
         _INF,
         1.0,
-        "truth/nominal principal inertia of body j (j = 1 is the base, then link1..link7)",
+        f"truth/nominal principal inertia of body j (j = 1 is the base, then {_LINKS})",
     ),
     (
         "dist_amplitude",
@@ -585,14 +599,16 @@ def _element(size, name: str, i: int) -> str:
     return f"joint {i + 1}"
 
 
+_SSRMS = "SSRMS-type 7-DOF arm on a 1000 kg spacecraft base"  # the bundled ssrms7.xml in words
+
+
 def model_info() -> dict:
     """Model-level metadata for the modelDescription (pure data)."""
     return dict(
         modelName=MODEL_NAME,
         description=(
-            "Free-floating space manipulator (SSRMS-type 7-DOF arm on a 1000 kg "
-            "spacecraft base) on MuJoCo, RK4; free-swinging joint failures, truth-model "
-            "mass/inertia scaling and joint-torque disturbances"
+            f"Free-floating space manipulator ({_ARM['description'] or _SSRMS}) on MuJoCo, RK4; "
+            "free-swinging joint failures, truth-model mass/inertia scaling and joint-torque disturbances"
         ),
         canHandleVariableCommunicationStepSize=False,  # one step, a whole multiple of step_size
         canGetAndSetFMUstate=True,
@@ -630,6 +646,8 @@ class FreeFloatingManipulatorSlave(ModelSlave):
     model_name = MODEL_NAME
     package = "plant"
     input_error = PlantError if _MISSING is None else Exception
+    bundled_model_file = f"models/{DEFAULT_MODEL_FILE}"
+    build = _ARM["build"]
     description = model_info()["description"]
     variables = staticmethod(variables)
 
