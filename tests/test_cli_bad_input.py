@@ -31,6 +31,7 @@ CASES = {
     "P5-Q3": ("task = 1\n[params]\nP = 5\nQ = 3\n", "'params.P'"),
     "Q-below-default-P": ("task = 1\n[params]\nQ = 3\n", "'params.Q'"),
     "six-failed-joints": ("task = 1\nfailed_joints = [1, 2, 3, 4, 5, 6]\n", "'failed_joints'"),
+    "infeasible-set": ("task = 1\nfailed_joints = [2, 3]\n", "task 1 with joints 2, 3 failed is infeasible"),
     "duration-1e9": ("task = 1\nduration_s = 1e9\n", "'duration_s'"),
     "comm-step-tiny": ("task = 1\ncomm_step_s = 1e-9\nplant_step_s = 1e-9\n", "'duration_s'"),
     "unknown-param": ("task = 1\n[params]\nfoo = 1.0\n", "'params.foo'"),

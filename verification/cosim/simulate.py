@@ -22,6 +22,10 @@ __all__ = ["cli_main", "summarize"]
 def cli_main(args) -> int:
     """``freeswing simulate SCENARIO.toml [--out DIR] [--fmu-dir DIR]``.
 
+    Before the run the task is checked for feasibility (:func:`check_feasible`: an infeasible one is
+    a bad-input line, exit 2, nothing written); the summary reports the check (sigma_min and the
+    rate ratio along the planned path).
+
     Writes ``DIR/trace.csv`` (every signal, FMI names), ``DIR/summary.json`` and plots
     (``passive_joints.png``, ``torques.png``, ``sliding.png``, ``base_attitude.png``); the
     directory is written whole or not at all.
@@ -41,6 +45,7 @@ def cli_main(args) -> int:
 
     reject_ssp(args.scenario, "simulate")  # an SSP is not a scenario: say so in one line
     sc = load_scenario(args.scenario)
+    feas = check_feasible(sc, args.scenario)
     out = Path(getattr(args, "out", None) or "out/simulate")
     fmus = resolve_fmus(getattr(args, "fmu_dir", None))
     console = Console(stderr=True)
@@ -63,6 +68,7 @@ def cli_main(args) -> int:
     with atomic_directory(out) as tmp:
         trace.to_csv(tmp / "trace.csv")
         summary = summarize(trace, sc)
+        summary["feasibility"] = feas
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
         _plots(trace, sc, tmp)
     print(
@@ -71,6 +77,21 @@ def cli_main(args) -> int:
         f"{summary['peak_abs_torque_Nm']:.4g} N.m; wall {trace.meta['wall_s']:.1f} s -> {out}"
     )
     return 0 if trace.meta["status"] == "ok" else EXIT_DIVERGED
+
+
+def check_feasible(sc: Scenario, where) -> dict:
+    """The pre-run check (:func:`verification.arm.feasibility.task_feasibility`): its summary, or
+    :class:`~verification.errors.FreeswingInputError` naming the failed joints and the failing bound."""
+    from ..arm.feasibility import task_feasibility
+    from ..errors import FreeswingInputError
+
+    f = task_feasibility(sc)
+    if not f.ok:
+        joints = ", ".join(str(j) for j in f.failed_joints)
+        raise FreeswingInputError(
+            f"{where}: task {f.task} with joints {joints} failed is infeasible: {'; '.join(f.problems())}"
+        )
+    return f.summary()
 
 
 def summarize(trace: Trace, sc: Scenario) -> dict:
