@@ -8,11 +8,19 @@ A requirement file states its claim beside its envelope::
     test = "clopper-pearson"      # or "sprt" (then optional p0, alpha, beta)
     seed = 12345                  # optional; default derived from the uid (derived_seed)
     max_runs = 3000               # optional; the fixed-n test's n, or the SPRT's truncation
+    campaign = "MIS-001"          # optional; claims naming one campaign share its runs (default: the uid)
     [req.claim.distribution]
     link_mass_pct = { kind = "uniform", reason = "..." }
     dist_frequency_Hz = { kind = "log-uniform", reason = "..." }
     [req.claim.distribution.params]
     kp = { kind = "fixed", value = 2.0, reason = "..." }
+
+A parent requirement without an envelope of its own (MIS-001) states instead how its ``p_max`` is
+split over the campaigns of its children: ``shares = { "MIS-001" = 0.7, "CTL-OBS-001" = 0.3 }``
+(campaign -> share, each in (0, 1], summing to 1): a run of campaign c violates the parent when it
+violates any child of that campaign, and the parent PASSes when every campaign's conjunction PASSes
+at ``share x p_max`` (if the parent's probability exceeded ``p_max``, one campaign's would exceed its
+share, and that campaign's test PASSes wrongly with probability at most 1 - C).
 
 Every envelope dimension has exactly one distribution: ``uniform`` over its box, ``log-uniform``
 (a positive box), ``integer-uniform`` (integer bounds; every integer equally likely) or ``fixed``
@@ -47,7 +55,21 @@ __all__ = [
 
 #: the sampling distributions of an envelope dimension
 KINDS = ("uniform", "log-uniform", "integer-uniform", "fixed")
-_CLAIM_KEYS = ("p_max", "confidence", "test", "seed", "max_runs", "p0", "alpha", "beta", "distribution")
+_CLAIM_KEYS = (
+    "p_max",
+    "confidence",
+    "test",
+    "seed",
+    "max_runs",
+    "p0",
+    "alpha",
+    "beta",
+    "campaign",
+    "shares",
+    "distribution",
+)
+#: how far the shares of a parent's claim may sum away from 1
+SHARES_TOL = 1e-9
 _SPRT_KEYS = ("p0", "alpha", "beta")
 _DIST_KEYS = ("kind", "reason", "value")
 
@@ -93,6 +115,11 @@ class Claim:
         The SPRT's parameters; None: its defaults.
     distribution : tuple of (str, Distribution)
         One distribution per envelope dimension, names sorted (the sampling order).
+    campaign : str or None
+        The campaign whose runs the claim shares (None: a campaign of its own, named by the uid).
+    shares : tuple of (str, float)
+        A parent's split of ``p_max`` over its children's campaigns (sorted by campaign); empty for
+        a requirement judged on runs.
     """
 
     p_max: float
@@ -104,6 +131,8 @@ class Claim:
     alpha: float | None
     beta: float | None
     distribution: tuple[tuple[str, Distribution], ...]
+    campaign: str | None = None
+    shares: tuple[tuple[str, float], ...] = ()
 
     @property
     def dims(self) -> tuple[str, ...]:
@@ -256,6 +285,26 @@ def parse_claim(table, where: str, envelope_dims: dict) -> tuple[Claim | None, l
         elif not _isnum(v):
             add(f"claim.{k}", f"is {v!r}; allowed: a number")
 
+    campaign = table.get("campaign")
+    if campaign is not None and not (isinstance(campaign, str) and campaign.strip()):
+        add("claim.campaign", f"is {campaign!r}; allowed: a campaign name (a uid), or absent (the uid's own)")
+    shares: dict[str, float] = {}
+    raw_shares = table.get("shares")
+    if raw_shares is not None:
+        if not isinstance(raw_shares, dict) or not raw_shares:
+            add("claim.shares", f"is {raw_shares!r}; allowed: a table campaign = share (each 0 < share <= 1)")
+        else:
+            for name, v in sorted(raw_shares.items()):
+                if not _isnum(v) or not 0 < v <= 1:
+                    add(f"claim.shares.{name}", f"is {v!r}; allowed: a number with 0 < share <= 1")
+                else:
+                    shares[name] = float(v)
+            total = math.fsum(shares.values())
+            if len(shares) == len(raw_shares) and abs(total - 1.0) > SHARES_TOL:
+                add("claim.shares", f"sum to {total:.12g}; allowed: shares summing to 1 (all of p_max, no more)")
+        if envelope_dims:
+            add("claim.shares", "given with an envelope; allowed: only for a parent judged through its children")
+
     dists: dict[str, Distribution] = {}
     raw = table.get("distribution", {})
     if not isinstance(raw, dict):
@@ -288,6 +337,8 @@ def parse_claim(table, where: str, envelope_dims: dict) -> tuple[Claim | None, l
         alpha=None if table.get("alpha") is None else float(table["alpha"]),
         beta=None if table.get("beta") is None else float(table["beta"]),
         distribution=tuple(sorted(dists.items())),
+        campaign=None if campaign is None else campaign.strip(),
+        shares=tuple(sorted(shares.items())),
     )
     try:
         claim.make_test()
@@ -358,4 +409,5 @@ def claim_fingerprint(claim: Claim) -> str:
     """sha256 (hex) of the claim's canonical JSON: every field, every distribution with its box and reason."""
     d = asdict(claim)
     d["distribution"] = {name: asdict(dist) for name, dist in claim.distribution}
+    d["shares"] = dict(claim.shares)
     return canonical_sha256(d)

@@ -40,7 +40,9 @@ A requirement file holds an array of ``[[req]]`` tables (docs/verification.md §
 
 A requirement without ``acceptance`` is verified through its children (a parent requirement); one
 whose ``acceptance`` holds only ``checks = [...]`` is judged by those checks alone (the robustness
-map's requirements: ``map-same-eta-margin``, ``map-flight-margin``). All problems are collected;
+map's requirements: ``map-same-eta-margin``, ``map-flight-margin``). An optional ``[req.claim]``
+is the statistical claim of ``freeswing verify --full`` (schema: :mod:`.claims`; the campaigns
+claims share: :mod:`.claim_groups`). All problems are collected;
 the error raised names the first one in one line
 ``FILE: requirement UID: field 'FIELD': what is wrong; allowed: ...``.
 """
@@ -59,6 +61,7 @@ from plant.hardware import PROFILE_NAMES
 from ..errors import FreeswingInputError
 from ..scenario import CONTROLLERS, TASK_NAMES, scenario_from_dict
 from .checks import CHECKS
+from .claims import Claim, parse_claim
 from .fingerprints import canonical_sha256
 from .hardware_dims import HARDWARE_DIMS, hardware_fields
 from .monitors import Criterion, CriterionError, compile_criterion
@@ -137,6 +140,7 @@ _TOP = {
     "acceptance",
     "envelope",
     "scenarios",
+    "claim",
     "notes",
 }
 _REQUIRED = ("uid", "title", "statement", "rationale", "method", "level", "status")
@@ -240,7 +244,8 @@ class Requirement:
     """One requirement, validated.
 
     ``criterion`` is None for a parent requirement verified through its children; ``plan`` is
-    None when no scenario is given (then the requirement is NOT-RUN and listed as such).
+    None when no scenario is given (then the requirement is NOT-RUN and listed as such);
+    ``claim`` is its statistical claim (:mod:`.claims`), None when the file states none.
     """
 
     uid: str
@@ -258,6 +263,7 @@ class Requirement:
     plan: ScenarioPlan | None
     fingerprint: str
     raw: dict = field(repr=False, default_factory=dict)
+    claim: Claim | None = None
 
     @property
     def acceptance(self) -> dict:
@@ -463,6 +469,11 @@ class _Checker:
         plan = None
         if "scenarios" in t:
             plan = self.scenarios(label, t["scenarios"], envelope, crit, acc is not None)
+        claim = None
+        if "claim" in t:
+            claim, cproblems = parse_claim(t["claim"], f"{self.file}: requirement {label}", envelope)
+            for cp in cproblems:
+                self.add(label, cp.field, cp.message)
         if len(self.problems) > n0:
             return None
         assert uid is not None  # a missing or non-string uid is a problem above
@@ -482,6 +493,7 @@ class _Checker:
             plan=plan,
             fingerprint=fingerprint(t),
             raw=t,
+            claim=claim,
         )
 
     def acceptance(self, uid, acc):
@@ -844,6 +856,10 @@ def _link(reqs: list, problems: list) -> dict:
     for u in items:
         if u not in state:
             visit(u, [u])
+    if not problems:
+        from .claim_groups import check_claim_groups
+
+        problems += [Problem(*p) for p in check_claim_groups(RequirementSet(items))]
     return items
 
 
