@@ -4,6 +4,10 @@
 
     freeswing verify [--quick] [--workers N] [--requirements DIR] [--out DIR] [--strict] [--seed S]
                      [--reqif FILE]
+    freeswing verify --full [--p-max P] [--confidence C] [--max-runs N] [--workers N] [--out DIR]
+
+``--full`` runs the statistical campaign of every requirement's claim instead
+(:mod:`verification.harness.full`); the default campaign stays fixed-sample.
 
 1. load and validate every requirement file (bad input: one line, exit 2, nothing written);
 2. build the FMUs, or reuse them from the content-hash cache (``verification.fmu.build``);
@@ -50,8 +54,20 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
     p.add_argument("--requirements", default=None, help="requirements directory")
-    p.add_argument("--out", default="out/verify", help="report directory (default: out/verify)")
-    p.add_argument("--seed", type=int, default=0, help="campaign seed (default: 0)")
+    p.add_argument("--out", default=None, help="report directory (default: out/verify; with --full: out/verify-full)")
+    p.add_argument("--seed", type=int, default=None, help="campaign seed (default: 0; --full: the claims' own)")
+    p.add_argument(
+        "--full",
+        action="store_true",
+        help="the statistical campaign of every claim ([req.claim]): runs until each test decides",
+    )
+    p.add_argument("--p-max", dest="p_max", type=float, default=None, help="--full: override every claim's p_max")
+    p.add_argument(
+        "--confidence", type=float, default=None, help="--full: override every claim's confidence, 0.5 < C < 1"
+    )
+    p.add_argument(
+        "--max-runs", dest="max_runs", type=int, default=None, help="--full: override every test's n / truncation"
+    )
     p.add_argument("--strict", action="store_true", help="exit 1 when a requirement FAILs")
     p.add_argument(
         "--only", action="append", default=None, metavar="UID", help="verify only this requirement (repeatable)"
@@ -269,7 +285,7 @@ def _command_line(o) -> list:
         ("--workers", "workers", None),
         ("--scheduler", "scheduler", None),
         ("--requirements", "requirements", None),
-        ("--out", "out", "out/verify"),
+        ("--out", "out", None),
         ("--seed", "seed", 0),
     ):
         v = getattr(o, attr, default)
@@ -303,6 +319,11 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     workers = getattr(o, "workers", None)
     if workers is not None and workers < 1:
         raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
+    if getattr(o, "full", False):
+        return _full_main(o, runner)
+    for flag, attr in (("--p-max", "p_max"), ("--confidence", "confidence"), ("--max-runs", "max_runs")):
+        if getattr(o, attr, None) is not None:
+            raise FreeswingInputError(f"{flag}: allowed only with --full (the statistical campaign)")
     seed = int(getattr(o, "seed", 0) or 0)
     if seed < 0:
         raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
@@ -356,6 +377,53 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
 
         print(f"reqif: {write_reqif(reqif, reqs, camp.outcomes, evidence_dir=out / 'evidence')}")
     failed = any(oc.verdict == FAIL for oc in camp.outcomes.values())
+    return 1 if (failed and getattr(o, "strict", False)) else 0
+
+
+def _full_main(o, runner=None) -> int:
+    """``freeswing verify --full``: the statistical campaigns (:mod:`.full`); bad input exit 2 before any run."""
+    from .full import check_overrides, print_summary, run_full, write_full
+
+    for flag, attr in (("--quick", "quick"), ("--reqif", "reqif"), ("--map", "map")):
+        if getattr(o, attr, None):
+            raise FreeswingInputError(f"{flag}: not with --full (the statistical campaign judges the claims only)")
+    if getattr(o, "seed", None) is not None:
+        raise FreeswingInputError(
+            "--seed: not with --full; a claim's seed is fixed in its file (or derived from the uid)"
+        )
+    p_max, conf, max_runs = getattr(o, "p_max", None), getattr(o, "confidence", None), getattr(o, "max_runs", None)
+    check_overrides(p_max, conf, max_runs)
+    out = Path(getattr(o, "out", None) or "out/verify-full")
+    _check_out(out)
+    req_dir = getattr(o, "requirements", None)
+    reqs = load_requirements(req_dir)
+    only = getattr(o, "only", None)
+    for uid in only or []:
+        if uid not in reqs:
+            raise FreeswingInputError(f"--only {uid}: unknown requirement; allowed: {', '.join(reqs.uids)}")
+    runner_name = "inprocess" if runner is None else "custom"
+    runner = InprocessRunner() if runner is None else runner
+    argv = ["freeswing", "verify", "--full"]
+    for flag, v in (("--p-max", p_max), ("--confidence", conf), ("--max-runs", max_runs)):
+        if v is not None:
+            argv += [flag, f"{v:g}" if isinstance(v, float) else str(v)]
+    for flag, attr in (("--workers", "workers"), ("--requirements", "requirements"), ("--out", "out")):
+        if getattr(o, attr, None) is not None:
+            argv += [flag, str(getattr(o, attr))]
+    for uid in only or []:
+        argv += ["--only", uid]
+
+    def say(line):
+        print(f"freeswing verify --full: {line}", file=sys.stderr, flush=True)
+
+    with make_executor(getattr(o, "workers", None), getattr(o, "scheduler", None)) as ex:
+        res = run_full(reqs, runner, ex, p_max=p_max, confidence=conf, max_runs=max_runs, only=only, progress=say)
+    prov = provenance(None, 0, False, runner_name)
+    prov["mode"] = "full"
+    paths = write_full(out, res, provenance=prov, command=shlex.join(argv))
+    print_summary(res)
+    print(f"claims: {paths['claims']}; runs: {paths['runs']}")
+    failed = any(v["verdict"] == FAIL for v in res.verdicts.values())
     return 1 if (failed and getattr(o, "strict", False)) else 0
 
 

@@ -1,0 +1,186 @@
+"""What a statistical campaign keeps: per-run summaries in one columnar file, and the ledger.
+
+* :func:`write_runs`: one row per run (campaign, task, kind, index, run seed, status, wall time,
+  peak active torque, every envelope dimension ``p.<dim>``, and per member ``rob.<uid>`` and
+  ``verdict.<uid>``, ``failure`` for any member) as ``runs.parquet`` when pyarrow is installed,
+  else ``runs.csv`` (the same columns; docs/verification.md says why CSV is the default here).
+  Any run is re-run from (campaign, seed, task, index) alone.
+* :func:`record_campaigns`: one JSON line per campaign appended to
+  ``<ledger>/<fingerprint>.jsonl``, where the fingerprint covers the campaign name, task,
+  controller, seed and the members' requirement fingerprints (their claims included). Every
+  campaign on one fingerprint is recorded, the overridden ones too, so no seed or run can be
+  chosen after the fact.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+from pathlib import Path
+
+from ..atomic import atomic_path
+from .fingerprints import canonical_sha256
+
+__all__ = ["RUN_COLUMNS", "run_rows", "write_runs", "read_runs", "campaign_fingerprint", "record_campaigns"]
+
+#: the fixed leading columns of the runs file
+RUN_COLUMNS = (
+    "campaign",
+    "task",
+    "kind",
+    "index",
+    "owner",
+    "run_seed",
+    "status",
+    "error",
+    "wall_s",
+    "peak_tau_Nm",
+    "failure",
+)
+
+
+def _num(x):
+    if isinstance(x, str):
+        return float(x)  # "inf", "-inf", "nan"
+    return x
+
+
+def run_rows(runs: list) -> tuple:
+    """(columns, rows) of the runs: the fixed :data:`RUN_COLUMNS`, then ``p.*``, ``rob.*``, ``verdict.*``."""
+    dims = sorted({d for r in runs for d in r["point"]})
+    uids = sorted({u for r in runs for u in r["results"]})
+    cols = list(RUN_COLUMNS) + [f"p.{d}" for d in dims] + [f"rob.{u}" for u in uids] + [f"verdict.{u}" for u in uids]
+    rows = []
+    for r in runs:
+        row = {
+            "campaign": r["campaign"],
+            "task": r["campaign"].split("/")[1],
+            "kind": r["kind"],
+            "index": r["index"],
+            "owner": r["owner"] or "",
+            "run_seed": r["run_seed"],
+            "status": r["status"],
+            "error": (r["error"] or "").splitlines()[0] if r["error"] else "",
+            "wall_s": r["wall_s"],
+            "peak_tau_Nm": r["peak_tau_Nm"],
+            "failure": any(v["verdict"] != "PASS" for v in r["results"].values()),
+        }
+        row.update({f"p.{d}": float(v) for d, v in r["point"].items()})
+        for u, v in r["results"].items():
+            row[f"rob.{u}"] = _num(v["robustness"])
+            row[f"verdict.{u}"] = v["verdict"]
+        rows.append(row)
+    return cols, rows
+
+
+def _have_pyarrow() -> bool:
+    try:
+        import pyarrow
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def write_runs(out, runs: list, *, parquet: bool | None = None) -> Path:
+    """Write the runs file into folder ``out`` atomically; returns its path.
+
+    Parameters
+    ----------
+    out : path-like
+    runs : list of dict
+        :func:`verification.harness.full.run_runs` results.
+    parquet : bool, optional
+        Default: Parquet when pyarrow imports, else CSV.
+    """
+    out = Path(out)
+    cols, rows = run_rows(runs)
+    if parquet is None:
+        parquet = _have_pyarrow()
+    if parquet:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = out / "runs.parquet"
+        table = pa.table({c: [row.get(c) for row in rows] for c in cols})
+        with atomic_path(path) as tmp:
+            pq.write_table(table, tmp)
+        return path
+    path = out / "runs.csv"
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=cols, lineterminator="\n")
+        w.writeheader()
+        for row in rows:
+            w.writerow({c: ("" if row.get(c) is None else row.get(c)) for c in cols})
+    return path
+
+
+def read_runs(path) -> list:
+    """The rows of a runs file as dicts (CSV: numbers as float, empty as None; Parquet via pyarrow)."""
+    path = Path(path)
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        return pq.read_table(path).to_pylist()
+    out = []
+    with open(path, newline="", encoding="utf-8") as f:
+        for row in csv.DictReader(f):
+            d = {}
+            for k, v in row.items():
+                if v == "":
+                    d[k] = None
+                elif k in ("index", "run_seed"):
+                    d[k] = int(v)
+                elif k == "failure":
+                    d[k] = v == "True"
+                elif k.startswith(("p.", "rob.")) or k in ("wall_s", "peak_tau_Nm"):
+                    d[k] = float(v)
+                else:
+                    d[k] = v
+            out.append(d)
+    return out
+
+
+def campaign_fingerprint(campaign_doc: dict, req_fingerprints: dict) -> str:
+    """sha256 of what makes a campaign: name/task/controller, seed, the members' requirement fingerprints."""
+    return canonical_sha256(
+        {
+            "campaign": campaign_doc["campaign"],
+            "seed": campaign_doc["seed"],
+            "members": {u: req_fingerprints[u] for u in campaign_doc["members"]},
+        }
+    )
+
+
+def record_campaigns(ledger_dir, result, provenance: dict, command: str, out) -> list:
+    """Append one line per campaign of ``result`` to ``ledger_dir/<fingerprint>.jsonl``; returns the paths."""
+    ledger_dir = Path(ledger_dir)
+    ledger_dir.mkdir(parents=True, exist_ok=True)
+    fps = {uid: v["requirement_fingerprint"] for uid, v in result.verdicts.items()}
+    now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    paths = []
+    for c in result.campaigns:
+        fp = campaign_fingerprint(c, fps)
+        line = {
+            "utc": now,
+            "fingerprint": fp,
+            "campaign": c["campaign"],
+            "seed": c["seed"],
+            "members": c["members"],
+            "runs_used": c["runs_used"],
+            "runs_discarded": c["runs_discarded"],
+            "tests": [
+                {k: t["claim"][k] for k in ("test", "p_max", "confidence", "n", "failures", "decision")}
+                | {"uid": t["uid"], "requirement_claim": t["claim"]["requirement_claim"]}
+                for t in c["tests"]
+            ],
+            "command": command,
+            "out": str(out),
+            "git_commit": provenance.get("git_commit"),
+        }
+        path = ledger_dir / f"{fp}.jsonl"
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(json.dumps(line, sort_keys=True) + "\n")
+        paths.append(path)
+    return paths

@@ -1,0 +1,551 @@
+"""``freeswing verify --full``: the statistical campaign of every claim, per campaign and task.
+
+Per campaign (:mod:`.claim_groups`: the claims that share one frozen distribution) and task, run
+``index`` = 0, 1, 2, ... is the envelope point ``sample(claim, envelope, seed, index,
+stream=(task,))`` (:mod:`.claims`) on the in-process loop compiled whole (:class:`.runners.InprocessRunner`:
+the loop the FMU co-simulation matches to 1e-9), judged by every member's criterion through the
+numpy twin of its monitor (:mod:`.twin`). A run is a failure of a member when its verdict is not
+PASS: a violation, and equally a run whose simulated system failed (an FMI or model error, a
+non-finite state, a stop) or that is inconclusive; it counts in n, never dropped. An exception in
+freeswing's own code is an internal error of the command (exit 3).
+
+Each member's test (:mod:`.statistics`: Clopper-Pearson at a fixed n, or the exact-OC SPRT) decides
+on the prefix of the results in run-index order; the runs go out in rounds and the campaign stops
+when every test of it is final, so a local pool and a Dask cluster give the same verdict (results
+past the stopping index are discarded). A parent's claim (``shares``) adds one test per campaign: a
+run fails it when it fails any member (the conjunction), at ``share x p_max``.
+
+Counterexamples stay counterexamples: the nominal point and every counted pin of a member run too,
+judged the same way; one that fails is a deterministic FAIL of that member whatever the statistics
+say (both are in the evidence). ``--p-max``, ``--confidence`` and ``--max-runs`` override the files'
+claims for a run; the evidence then says "not the requirement's claim".
+
+Outputs in the report folder: ``claims.json`` (every verdict and test), ``evidence/<uid>.json``
+(``statistics.claim`` per task), the per-run summaries (:mod:`.claim_records`: Parquet or CSV), and
+one line per campaign in the ledger of its fingerprint (``claims_ledger/`` beside the folder).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FreeswingInputError, InternalError
+from ..scenario import TASK_NAMES
+from .campaign import run_failure_types, scenario_for
+from .claim_groups import ClaimCampaign, claim_campaigns, members_of
+from .claims import claim_fingerprint, sample
+from .monitors import FAIL, INCONCLUSIVE, PASS
+from .statistics import UNDECIDED, check_claim_numbers, decide, evidence, is_final, make_test
+from .twin import twin_evaluate
+
+__all__ = ["ClaimTest", "Job", "build_tests", "run_runs", "run_full", "check_overrides", "FullResult"]
+
+#: runs per work item (a worker's batch), and per campaign per round at least
+CHUNK = 4
+MIN_ROUND = 32
+
+
+@dataclass(frozen=True)
+class Job:
+    """What a worker needs to run samples of one campaign (picklable).
+
+    Attributes
+    ----------
+    campaign : ClaimCampaign
+    reqs : dict
+        Member uid -> Requirement (the first member's plan and claim make the scenarios).
+    """
+
+    campaign: ClaimCampaign
+    reqs: dict
+
+    @property
+    def ref(self):
+        return self.reqs[self.campaign.members[0]]
+
+
+@dataclass(frozen=True)
+class ClaimTest:
+    """One test judged on a campaign's runs.
+
+    Attributes
+    ----------
+    uid : str
+        The requirement whose claim it tests (a member, or the parent of a ``shares`` claim).
+    campaign : str
+        :attr:`ClaimCampaign.key`.
+    test : ClopperPearsonTest or SprtTest
+    members : tuple of str
+        A run fails the test when it fails any of these members' criteria.
+    share : float or None
+        The parent's share of its ``p_max`` (None for a member's own claim).
+    """
+
+    uid: str
+    campaign: str
+    test: object
+    members: tuple
+    share: float | None = None
+
+
+def check_overrides(p_max, confidence, max_runs) -> None:
+    """Bad ``--p-max`` / ``--confidence`` / ``--max-runs``: :class:`FreeswingInputError`, one line."""
+    if p_max is not None:
+        if not (isinstance(p_max, (int, float)) and math.isfinite(p_max) and 0.0 <= p_max < 1.0):
+            raise FreeswingInputError(f"--p-max {p_max}: allowed: a number with 0 <= p_max < 1")
+        if p_max == 0.0:
+            raise FreeswingInputError(
+                "--p-max 0: no finite number of runs shows a zero violation probability; allowed: 0 < p_max < 1"
+            )
+    if confidence is not None and not (
+        isinstance(confidence, (int, float)) and math.isfinite(confidence) and 0.5 < confidence < 1.0
+    ):
+        raise FreeswingInputError(f"--confidence {confidence}: allowed: a number with 0.5 < confidence < 1")
+    if max_runs is not None and max_runs < 1:
+        raise FreeswingInputError(f"--max-runs {max_runs}: allowed: an integer >= 1")
+
+
+def _make(claim, where, p_max, confidence, max_runs, scale=1.0):
+    P = (claim.p_max if p_max is None else p_max) * scale
+    C = claim.confidence if confidence is None else confidence
+    check_claim_numbers(P, C)
+    sprt = {}
+    if claim.test == "sprt":
+        sprt = {k: getattr(claim, k) for k in ("alpha", "beta") if getattr(claim, k) is not None}
+        if claim.p0 is not None and p_max is None and scale == 1.0:  # p0 is stated against the file's p_max
+            sprt["p0"] = claim.p0
+    M = claim.max_runs if max_runs is None else max_runs
+    try:
+        return make_test(claim.test, P, C, max_runs=M, **sprt)
+    except FreeswingInputError as exc:
+        flag = "--max-runs" if max_runs is not None else "claim"
+        raise FreeswingInputError(f"{flag}: {where}: {exc}") from None
+
+
+def build_tests(reqs, camps, *, p_max=None, confidence=None, max_runs=None, only=None) -> dict:
+    """The tests of every campaign: campaign key -> list of :class:`ClaimTest`.
+
+    A parent's claim (``shares``) is tested when ``only`` is None or names it (its campaigns are
+    then all in ``camps``: :func:`~.claim_groups.claim_campaigns`).
+
+    Raises
+    ------
+    FreeswingInputError
+        A test cannot be built (e.g. ``--max-runs`` below the runs a zero-failure PASS needs:
+        the message says how many), before anything runs.
+    """
+    out: dict = {c.key: [] for c in camps}
+    groups = members_of(reqs)
+    for c in camps:
+        for uid in c.members:
+            t = _make(reqs[uid].claim, f"{uid} on {c.key}", p_max, confidence, max_runs)
+            out[c.key].append(ClaimTest(uid, c.key, t, (uid,)))
+    for parent in reqs:
+        pc = parent.claim
+        if pc is None or not pc.shares:
+            continue
+        if only is not None and parent.uid not in only:
+            continue  # judged only when in scope, and then on every campaign of its shares
+        for name, share in pc.shares:
+            for c in camps:
+                whole = tuple(r.uid for r in groups.get(name, []) if (c.task, c.controller) in r.plan.pairs)
+                if c.name != name or c.members != whole:
+                    continue
+                where = f"{parent.uid} (share {share:g} of p_max) on {c.key}"
+                t = _make(pc, where, p_max, confidence, max_runs, scale=share)
+                out[c.key].append(ClaimTest(parent.uid, c.key, t, c.members, share))
+    return out
+
+
+# =============================================================================== worker
+def _jsonable(x):
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else ("inf" if x > 0 else ("-inf" if x < 0 else "nan"))
+
+
+def _peak_tau(trace) -> float | None:
+    tau = trace.signals.get("tau")
+    if tau is None or not len(tau):
+        return None
+    mask = np.ones(tau.shape[1], dtype=bool)
+    mask[trace.passive_index] = False
+    a = np.abs(np.asarray(tau, dtype=float)[:, mask])
+    return float(a.max()) if a.size else None
+
+
+def _point(job: Job, kind: str, index: int, owner: str | None) -> tuple:
+    c, ref = job.campaign, job.ref
+    if kind == "sample":
+        p = sample(ref.claim, ref.envelope, c.seed, index, stream=(c.task,))
+        run_seed = int(np.random.SeedSequence([c.seed, c.task, index]).generate_state(1)[0])
+        return dict(ref.plan.nominal, **p), run_seed
+    if kind == "nominal":
+        return dict(ref.plan.nominal), c.seed
+    return dict(job.reqs[owner].plan.pinned[index]), c.seed
+
+
+def run_runs(item, runner) -> list:
+    """Run a batch of one campaign and judge every run by every member's criterion (in a worker).
+
+    Parameters
+    ----------
+    item : (Job, list of (kind, index, owner))
+        ``kind`` "sample" (run ``index`` of the campaign), "nominal" or "pinned" (pin ``index``
+        of member ``owner``).
+    runner : callable(Scenario) -> Trace
+
+    Returns
+    -------
+    list of dict
+        Per run: ``campaign, kind, index, owner, run_seed, status, error, wall_s, point,
+        peak_tau_Nm, results`` (member uid -> ``{verdict, robustness, reason}``).
+    """
+    job, specs = item
+    c = job.campaign
+    out = []
+    for kind, index, owner in specs:
+        point, run_seed = _point(job, kind, index, owner)
+        name = f"{c.name}-{kind}{index}{'-' + owner if owner else ''}-task{c.task}-{c.controller}"
+        t0 = time.perf_counter()
+        trace, status, error = None, "ok", ""
+        try:
+            sc = scenario_for(job.ref, c.task, c.controller, point, name=name, seed=run_seed)
+            trace = runner(sc)
+        except FreeswingInputError as exc:
+            status, error = "input-error", str(exc)
+        except Exception as exc:
+            if not isinstance(exc, run_failure_types()):
+                raise InternalError(f"run {name} raised {type(exc).__name__}: {exc}") from exc
+            status, error = "crashed", f"{type(exc).__name__}: {exc}"
+        wall = time.perf_counter() - t0
+        if trace is not None:
+            status = str(trace.meta.get("status", "ok"))
+        results = {}
+        for uid in c.members:
+            if trace is None:
+                results[uid] = {"verdict": INCONCLUSIVE, "robustness": None, "reason": f"run {status}: {error}"}
+                continue
+            try:
+                mr = twin_evaluate(job.reqs[uid].criterion, trace)
+            except Exception as exc:
+                raise InternalError(
+                    f"the twin monitor of {uid} on run {name} raised {type(exc).__name__}: {exc}"
+                ) from exc
+            results[uid] = {"verdict": mr.verdict, "robustness": _jsonable(mr.robustness), "reason": mr.reason}
+        out.append(
+            {
+                "campaign": c.key,
+                "kind": kind,
+                "index": int(index),
+                "owner": owner,
+                "run_seed": int(run_seed),
+                "status": status,
+                "error": error,
+                "wall_s": wall,
+                "point": point,
+                "peak_tau_Nm": _peak_tau(trace) if trace is not None else None,
+                "results": results,
+            }
+        )
+    return out
+
+
+# =============================================================================== driver
+@dataclass
+class FullResult:
+    """A finished statistical campaign.
+
+    Attributes
+    ----------
+    verdicts : dict
+        uid -> requirement evidence (``verdict``, ``reason``, ``tasks`` with ``statistics.claim``).
+    campaigns : list of dict
+        Per campaign: key, members, seed, runs used and discarded, the tests' evidence.
+    runs : list of dict
+        Every run kept (the sample prefix each campaign's decisions rest on, and the
+        deterministic runs), in (campaign, kind, index) order.
+    wall_s : float
+    """
+
+    verdicts: dict
+    campaigns: list
+    runs: list
+    wall_s: float
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.runs)
+
+
+def _fails(res: dict, members) -> bool:
+    return any(res["results"][u]["verdict"] != PASS for u in members)
+
+
+def _decide_all(tests, got: dict) -> list:
+    n = 0
+    while n in got:
+        n += 1
+    return [decide((_fails(got[i], t.members) for i in range(n)), t.test) for t in tests]
+
+
+def _worst_key(run: dict, uid: str) -> tuple:
+    x = run["results"][uid]["robustness"]
+    if isinstance(x, str):
+        x = {"inf": math.inf, "-inf": -math.inf}.get(x, -math.inf)
+    return (-math.inf if x is None else x, run["index"])
+
+
+def run_full(
+    reqs,
+    runner,
+    executor,
+    *,
+    p_max=None,
+    confidence=None,
+    max_runs=None,
+    only=None,
+    progress=None,
+    round_runs=None,
+) -> FullResult:
+    """Run every claim's campaign to a decision (or to ``max_runs``) and judge the requirements.
+
+    Parameters
+    ----------
+    reqs : RequirementSet
+    runner : callable(Scenario) -> Trace
+        Picklable; :class:`~verification.harness.runners.InprocessRunner` in production.
+    executor : Executor
+    p_max, confidence : float, optional
+        Override every claim's (a parent's shares apply to its ``p_max``).
+    max_runs : int, optional
+        Override every test's n (Clopper-Pearson) or truncation (SPRT).
+    only : iterable of str, optional
+    progress : callable(line), optional
+    round_runs : int, optional
+        Runs per campaign per round (default ``max(MIN_ROUND, 4 CHUNK workers)``).
+    """
+    t0 = time.perf_counter()
+    check_overrides(p_max, confidence, max_runs)
+    camps = claim_campaigns(reqs, only)
+    if not camps:
+        raise FreeswingInputError("--full: no requirement in scope states a claim ([req.claim])")
+    tests = build_tests(reqs, camps, p_max=p_max, confidence=confidence, max_runs=max_runs, only=only)
+    jobs = {c.key: Job(c, {u: reqs[u] for u in c.members}) for c in camps}
+    got: dict = {c.key: {} for c in camps}
+    det: dict = {c.key: [] for c in camps}
+    nxt = {c.key: 0 for c in camps}
+    target = {c.key: max(t.test.max_runs for t in tests[c.key]) for c in camps}
+    done = {c.key: False for c in camps}
+    rr = round_runs or max(MIN_ROUND, 4 * CHUNK * int(getattr(executor, "workers", 1) or 1))
+    first = True
+    while True:
+        items = []
+        if first:  # the deterministic runs: the nominal point and every member's counted pins
+            for c in camps:
+                specs = [("nominal", 0, None)]
+                specs += [("pinned", i, u) for u in c.members for i in range(len(reqs[u].plan.pinned))]
+                items.append((jobs[c.key], specs))
+            first = False
+        for c in camps:
+            if done[c.key]:
+                continue
+            lo, hi = nxt[c.key], min(target[c.key], nxt[c.key] + rr)
+            items += [
+                (jobs[c.key], [("sample", i, None) for i in range(a, min(a + CHUNK, hi))]) for a in range(lo, hi, CHUNK)
+            ]
+            nxt[c.key] = hi
+        if not items:
+            break
+        for _, batch in executor.map_unordered(run_runs, items, runner):
+            for res in batch:
+                if res["kind"] == "sample":
+                    got[res["campaign"]][res["index"]] = res
+                else:
+                    det[res["campaign"]].append(res)
+        for c in camps:
+            ds = _decide_all(tests[c.key], got[c.key])
+            done[c.key] = all(is_final(d, t.test) for d, t in zip(ds, tests[c.key])) or nxt[c.key] >= target[c.key]
+        if progress:
+            progress(", ".join(f"{c.key} {len(got[c.key])}" + (" done" if done[c.key] else "") for c in camps))
+    return _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, time.perf_counter() - t0)
+
+
+def _override_note(p_max, confidence, max_runs) -> str:
+    opts = [f"--p-max {p_max:g}" if p_max is not None else "", f"--confidence {confidence:g}" if confidence else ""]
+    opts.append(f"--max-runs {max_runs}" if max_runs is not None else "")
+    given = " ".join(o for o in opts if o)
+    return f"not the requirement's claim: {given}" if given else ""
+
+
+def _combine(decisions) -> str:
+    if FAIL in decisions:
+        return FAIL
+    if decisions and all(d == PASS for d in decisions):
+        return PASS
+    return UNDECIDED
+
+
+def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall) -> FullResult:
+    note = _override_note(p_max, confidence, max_runs)
+    runs, camp_docs = [], []
+    per_uid: dict = {}
+    for c in camps:
+        ds = _decide_all(tests[c.key], got[c.key])
+        used = max((d.n_used for d in ds), default=0)
+        kept = [got[c.key][i] for i in range(used)]
+        runs += sorted(det[c.key], key=lambda r: (r["kind"], r["owner"] or "", r["index"])) + kept
+        tdocs = []
+        for t, d in zip(tests[c.key], ds):
+            ev = evidence(t.test, d)
+            ev["requirement_claim"] = not note
+            if note:
+                ev["note"] = note
+            if t.share is not None:
+                ev["share"] = t.share
+                ev["members"] = list(t.members)
+            ev["campaign"] = c.key
+            tdocs.append({"uid": t.uid, "claim": ev})
+            per_uid.setdefault(t.uid, []).append((c, t, d, ev))
+        camp_docs.append(
+            {
+                "campaign": c.key,
+                "members": list(c.members),
+                "seed": c.seed,
+                "task": TASK_NAMES.get(c.task, c.task),
+                "controller": c.controller,
+                "runs_used": used,
+                "runs_discarded": len(got[c.key]) - used,
+                "deterministic_runs": len(det[c.key]),
+                "tests": tdocs,
+            }
+        )
+    verdicts = {}
+    for req in reqs:
+        if req.uid not in per_uid:
+            continue
+        tasks: dict = {}
+        det_fail = []
+        for c, t, d, ev in per_uid[req.uid]:
+            tname = TASK_NAMES.get(c.task, str(c.task))
+            slot = tasks.setdefault(tname, {"decisions": [], "statistics": {}, "deterministic": []})
+            if t.share is None:
+                slot["statistics"]["claim"] = ev
+                mine = [r for r in det[c.key] if r["kind"] == "nominal" or r["owner"] == req.uid]
+                for r in mine:
+                    res = r["results"][req.uid]
+                    slot["deterministic"].append(
+                        {
+                            "kind": r["kind"],
+                            "index": r["index"],
+                            "verdict": res["verdict"],
+                            "robustness": res["robustness"],
+                        }
+                    )
+                    if res["verdict"] == FAIL:
+                        det_fail.append(f"{tname} {r['kind']}{r['index']} (robustness {res['robustness']})")
+                kept = [got[c.key][i] for i in range(d.n_used)]
+                if kept:
+                    w = min(kept, key=lambda r: _worst_key(r, req.uid))
+                    slot["worst_run"] = {
+                        "index": w["index"],
+                        "robustness": w["results"][req.uid]["robustness"],
+                        "point": w["point"],
+                    }
+            else:
+                slot["statistics"].setdefault("campaigns", {})[c.key] = ev
+                for u in t.members:  # a child's counterexample is the parent's
+                    for r in det[c.key]:
+                        if (r["kind"] == "nominal" or r["owner"] == u) and r["results"][u]["verdict"] == FAIL:
+                            det_fail.append(f"{u} {tname} {r['kind']}{r['index']}")
+            slot["decisions"].append(d.decision)
+        for slot in tasks.values():
+            slot["decision"] = _combine(slot.pop("decisions"))
+        stat = _combine([s["decision"] for s in tasks.values()])
+        if det_fail:
+            verdict, reason = FAIL, "counterexample (deterministic FAIL): " + ", ".join(sorted(set(det_fail)))
+        else:
+            verdict = stat
+            reason = f"statistical decision {stat} on every task" if stat != UNDECIDED else "undecided on a task"
+        doc = {
+            "uid": req.uid,
+            "verdict": verdict,
+            "statistical_decision": stat,
+            "reason": reason,
+            "requirement_claim": not note,
+            "requirement_fingerprint": req.fingerprint,
+            "claim_fingerprint": claim_fingerprint(req.claim),
+            "tasks": tasks,
+        }
+        if note:
+            doc["note"] = note
+        if req.claim.shares:
+            doc["shares"] = dict(req.claim.shares)
+            unjudged = [k for k in reqs.children(req.uid) if reqs[k].criterion is None and reqs[k].claim is None]
+            if unjudged:
+                doc["not_judged_here"] = {
+                    k: "a deterministic check (`freeswing verify` judges it); not part of the statistics"
+                    for k in unjudged
+                }
+        verdicts[req.uid] = doc
+    return FullResult(verdicts, camp_docs, runs, wall)
+
+
+def write_full(out, result: FullResult, *, provenance: dict, command: str, ledger_dir=None) -> dict:
+    """Write ``claims.json``, ``evidence/<uid>.json``, the runs file and the ledger lines.
+
+    Returns
+    -------
+    dict
+        ``{"claims": path, "runs": path, "ledger": [paths]}``.
+    """
+    from ..atomic import write_text
+    from .claim_records import record_campaigns, write_runs
+
+    out = Path(out)
+    (out / "evidence").mkdir(parents=True, exist_ok=True)
+    doc = {
+        "command": command,
+        "provenance": provenance,
+        "wall_s": result.wall_s,
+        "runs": result.n_runs,
+        "campaigns": result.campaigns,
+        "requirements": result.verdicts,
+    }
+    runs_path = write_runs(out, result.runs)
+    doc["runs_file"] = runs_path.name
+    claims = write_text(out / "claims.json", json.dumps(doc, indent=1, sort_keys=True, default=str))
+    for uid, v in result.verdicts.items():
+        write_text(out / "evidence" / f"{uid}.json", json.dumps({"statistics": v}, indent=1, sort_keys=True))
+    ledger = record_campaigns(
+        Path(ledger_dir) if ledger_dir else out.parent / "claims_ledger", result, provenance, command, out
+    )
+    return {"claims": claims, "runs": runs_path, "ledger": ledger}
+
+
+def print_summary(result: FullResult, file=None) -> None:
+    """One line per requirement and task: decision, n, failures, interval, test."""
+    f = file or sys.stdout
+    for uid, v in result.verdicts.items():
+        print(f"{uid}: {v['verdict']}" + (f" ({v['note']})" if v.get("note") else ""), file=f)
+        for slot in v["tasks"].values():
+            evs = [slot["statistics"]["claim"]] if "claim" in slot["statistics"] else []
+            evs += list(slot["statistics"].get("campaigns", {}).values())
+            for ev in evs:
+                share = f" share {ev['share']:g}" if "share" in ev else ""
+                print(
+                    f"  {ev['campaign']}: {ev['decision']} n {ev['n']}, failures {ev['failures']}, "
+                    f"[{ev['lower']:.3g}, {ev['upper']:.3g}] vs p_max {ev['p_max']:.3g}{share} "
+                    f"({ev['test']}, {ev['confidence']:g})",
+                    file=f,
+                )
+    rate = result.n_runs / result.wall_s if result.wall_s > 0 else float("nan")
+    print(f"{result.n_runs} runs kept in {result.wall_s:.1f} s ({rate:.2f} runs/s)", file=f)
