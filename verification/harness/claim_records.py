@@ -126,7 +126,7 @@ def read_runs(path) -> list:
     out = []
     with open(path, newline="", encoding="utf-8") as f:
         for row in csv.DictReader(f):
-            d = {}
+            d: dict[str, object] = {}
             for k, v in row.items():
                 if v == "":
                     d[k] = None

@@ -10,6 +10,7 @@ twin is tested against rtamt operator by operator (tests/test_monitor_twin.py).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +50,7 @@ def twin_evaluate(crit: Criterion, trace: Trace) -> MonitorResult:
         INCONCLUSIVE for a run that did not complete, a vacuous trace, non-finite signals or a
         robustness within the criterion's tolerance.
     """
-    base = dict(unit=crit.unit, bound=crit.bound, duration_s=trace.duration())
+    base: dict[str, Any] = dict(unit=crit.unit, bound=crit.bound, duration_s=trace.duration())
     try:
         stride, sp = _stride(trace, crit.sample_s)
     except ValueError as exc:
