@@ -259,21 +259,37 @@ def _summary(reqs, camp, out, wall) -> None:
         title=f"freeswing verify — {len(reqs)} requirements, {camp.n_units} scenarios, {wall:.0f} s",
         title_justify="left",
     )
-    for col in ("uid", "verdict", "runs", "worst robustness", "% bound"):
-        t.add_column(col, justify="right" if col in ("runs", "worst robustness", "% bound") else "left")
+    cols = ("uid", "verdict", "runs", "worst robustness", "% bound", "p bound (95 %)")
+    for col in cols:
+        t.add_column(col, justify="left" if col in ("uid", "verdict") else "right")
     for req in reqs:
         o = camp.outcomes[req.uid]
         c = req.criterion
         rob, pct = fmt_robustness(o.worst.robustness if o.worst else None, c.unit if c else "1", c.bound if c else None)
-        t.add_row(req.uid, f"[{style[o.verdict]}]{o.verdict}[/]", str(len(o.runs)), rob, pct)
+        t.add_row(req.uid, f"[{style[o.verdict]}]{o.verdict}[/]", str(len(o.runs)), rob, pct, _sample_bound(o))
     con = Console()
     con.print(t)
+    con.print(
+        "p bound: the one-sided 95 % Clopper-Pearson upper bound on the violation probability that the "
+        "i.i.d. samples support (fixed sample); a requirement's claim ([req.claim]) is judged by --full"
+    )
     tm = camp.timing
     con.print(
         f"runs {tm.get('runs_s', 0):.0f} s, checks {tm.get('checks_s', 0):.0f} s, "
         f"report {tm.get('report_s', 0):.0f} s; simulated {camp.sim_seconds:.0f} s of closed loop"
     )
     con.print(f"report: {out / 'index.html'}")
+
+
+def _sample_bound(outcome) -> str:
+    """The 95 % upper bound on the violation probability of a requirement's sampled runs ("" if none)."""
+    from .campaign import violation_upper_bound
+
+    sampled = [r for r in outcome.runs if r.kind == "sample"]
+    if not sampled:
+        return ""
+    ub = violation_upper_bound(len(sampled), sum(r.verdict == FAIL for r in sampled))  # as the evidence counts
+    return f"{ub:.2g}" if ub is not None else ""
 
 
 def _command_line(o) -> list:
