@@ -258,3 +258,26 @@ def test_reduced_full_campaign_on_the_compiled_loop(tmp_path, capsys):
     rows = read_runs(tmp_path / "full" / doc["runs_file"])
     assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
     assert np.isfinite([r["rob.CTL-OBS-001"] for r in rows]).all()
+
+
+def test_rtamt_cross_checks_the_subset_and_a_disagreement_is_inconclusive(monkeypatch):
+    import verification.harness.full as F
+
+    reqs = reqset(trq("TST-A-001", 380.0))
+    v = full(reqs).verdicts["TST-A-001"]
+    n = v["tasks"]["regulate-two-passive"]["statistics"]["claim"]["n"]
+    assert v["rtamt_check"] == {"runs": n + 1, "disagreements": []}  # every run below 100, and the nominal
+    later = [F.cross_selected(7, 1, i) for i in range(100, 20100)]
+    assert all(F.cross_selected(7, 1, i) for i in range(100)) and 0.04 < np.mean(later) < 0.06
+
+    real = F.twin_evaluate
+
+    def off(crit, trace):  # a twin that drifts from rtamt by 1e-3 N.m
+        mr = real(crit, trace)
+        mr.robustness += 1e-3
+        return mr
+
+    monkeypatch.setattr(F, "twin_evaluate", off)
+    v = full(reqs).verdicts["TST-A-001"]
+    assert v["verdict"] == "INCONCLUSIVE" and v["statistical_decision"] == "PASS"
+    assert "rtamt and the numpy twin disagree on TST-A-001 nominal0" in v["reason"]

@@ -15,6 +15,11 @@ when every test of it is final, so a local pool and a Dask cluster give the same
 past the stopping index are discarded). A parent's claim (``shares``) adds one test per campaign: a
 run fails it when it fails any member (the conjunction), at ``share x p_max``.
 
+rtamt cross-checks the twin (:func:`cross_selected`): every run below index :data:`CROSS_MIN`, a
+random :data:`CROSS_SHARE` of the later ones (drawn from (seed, task, index)), every failure, every
+deterministic run and, re-run at the end, the worst kept run of each member. A disagreement beyond
+the twin tolerance makes the member's verdict INCONCLUSIVE, the run named.
+
 Counterexamples stay counterexamples: the nominal point and every counted pin of a member run too,
 judged the same way; one that fails is a deterministic FAIL of that member whatever the statistics
 say (both are in the evidence). ``--p-max``, ``--confidence`` and ``--max-runs`` override the files'
@@ -41,15 +46,44 @@ from ..scenario import TASK_NAMES
 from .campaign import run_failure_types, scenario_for
 from .claim_groups import ClaimCampaign, claim_campaigns, members_of
 from .claims import claim_fingerprint, sample
-from .monitors import FAIL, INCONCLUSIVE, PASS
+from .monitors import _TWIN_RTOL, FAIL, INCONCLUSIVE, PASS, evaluate
 from .statistics import UNDECIDED, check_claim_numbers, decide, evidence, is_final, make_test
 from .twin import twin_evaluate
 
-__all__ = ["ClaimTest", "Job", "build_tests", "run_runs", "run_full", "check_overrides", "FullResult"]
+__all__ = [
+    "ClaimTest",
+    "Job",
+    "build_tests",
+    "run_runs",
+    "run_full",
+    "check_overrides",
+    "cross_selected",
+    "FullResult",
+    "write_full",
+    "print_summary",
+]
 
 #: runs per work item (a worker's batch), and per campaign per round at least
 CHUNK = 4
 MIN_ROUND = 32
+#: rtamt cross-checks every run below this index, and this share of the later ones
+CROSS_MIN = 100
+CROSS_SHARE = 0.05
+
+
+def cross_selected(seed: int, task: int, index: int) -> bool:
+    """True when run ``index`` of a campaign is in rtamt's random subset (depends on (seed, task, index) only)."""
+    if index < CROSS_MIN:
+        return True
+    return bool(np.random.default_rng(np.random.SeedSequence([seed, task, index, 1])).random() < CROSS_SHARE)
+
+
+def _agree(a, b) -> bool:
+    if a is None or b is None:
+        return a is b
+    if a == b:
+        return True
+    return math.isfinite(a) and math.isfinite(b) and abs(a - b) <= _TWIN_RTOL * max(1.0, abs(a))
 
 
 @dataclass(frozen=True)
@@ -198,18 +232,21 @@ def run_runs(item, runner) -> list:
 
     Parameters
     ----------
-    item : (Job, list of (kind, index, owner))
+    item : (Job, list of (kind, index, owner), bool or None)
         ``kind`` "sample" (run ``index`` of the campaign), "nominal" or "pinned" (pin ``index``
-        of member ``owner``).
+        of member ``owner``); then whether rtamt cross-checks the twin (None: on the deterministic
+        runs, the selected samples (:func:`cross_selected`) and every failure; True: every run;
+        False: none).
     runner : callable(Scenario) -> Trace
 
     Returns
     -------
     list of dict
         Per run: ``campaign, kind, index, owner, run_seed, status, error, wall_s, point,
-        peak_tau_Nm, results`` (member uid -> ``{verdict, robustness, reason}``).
+        peak_tau_Nm, results`` (member uid -> ``{verdict, robustness, reason}``, and ``rtamt`` with
+        ``agree`` where rtamt judged the run).
     """
-    job, specs = item
+    job, specs, check = item
     c = job.campaign
     out = []
     for kind, index, owner in specs:
@@ -241,6 +278,12 @@ def run_runs(item, runner) -> list:
                     f"the twin monitor of {uid} on run {name} raised {type(exc).__name__}: {exc}"
                 ) from exc
             results[uid] = {"verdict": mr.verdict, "robustness": _jsonable(mr.robustness), "reason": mr.reason}
+            if check is False:
+                continue
+            if check or kind != "sample" or mr.verdict != PASS or cross_selected(c.seed, c.task, index):
+                ref = evaluate(job.reqs[uid].criterion, trace)  # rtamt (and its own twin)
+                results[uid]["rtamt"] = _jsonable(ref.robustness)
+                results[uid]["agree"] = _agree(ref.robustness, mr.robustness)
         out.append(
             {
                 "campaign": c.key,
@@ -315,6 +358,7 @@ def run_full(
     only=None,
     progress=None,
     round_runs=None,
+    rtamt_check: bool = True,
 ) -> FullResult:
     """Run every claim's campaign to a decision (or to ``max_runs``) and judge the requirements.
 
@@ -332,6 +376,8 @@ def run_full(
     progress : callable(line), optional
     round_runs : int, optional
         Runs per campaign per round (default ``max(MIN_ROUND, 4 CHUNK workers)``).
+    rtamt_check : bool
+        Cross-check the twin with rtamt (module doc); False only to time the bare campaign.
     """
     t0 = time.perf_counter()
     check_overrides(p_max, confidence, max_runs)
@@ -346,6 +392,7 @@ def run_full(
     target = {c.key: max(t.test.max_runs for t in tests[c.key]) for c in camps}
     done = {c.key: False for c in camps}
     rr = round_runs or max(MIN_ROUND, 4 * CHUNK * int(getattr(executor, "workers", 1) or 1))
+    check = None if rtamt_check else False
     first = True
     while True:
         items = []
@@ -353,15 +400,14 @@ def run_full(
             for c in camps:
                 specs = [("nominal", 0, None)]
                 specs += [("pinned", i, u) for u in c.members for i in range(len(reqs[u].plan.pinned))]
-                items.append((jobs[c.key], specs))
+                items.append((jobs[c.key], specs, check))
             first = False
         for c in camps:
             if done[c.key]:
                 continue
             lo, hi = nxt[c.key], min(target[c.key], nxt[c.key] + rr)
-            items += [
-                (jobs[c.key], [("sample", i, None) for i in range(a, min(a + CHUNK, hi))]) for a in range(lo, hi, CHUNK)
-            ]
+            for a in range(lo, hi, CHUNK):
+                items.append((jobs[c.key], [("sample", i, None) for i in range(a, min(a + CHUNK, hi))], check))
             nxt[c.key] = hi
         if not items:
             break
@@ -376,7 +422,38 @@ def run_full(
             done[c.key] = all(is_final(d, t.test) for d, t in zip(ds, tests[c.key])) or nxt[c.key] >= target[c.key]
         if progress:
             progress(", ".join(f"{c.key} {len(got[c.key])}" + (" done" if done[c.key] else "") for c in camps))
+    if rtamt_check:
+        _check_worst(camps, tests, jobs, got, executor, runner)
     return _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, time.perf_counter() - t0)
+
+
+def _check_worst(camps, tests, jobs, got, executor, runner) -> None:
+    """Re-run the worst kept run of each member that rtamt has not judged, with rtamt; the rerun must
+    give the same twin robustness (else the runs are not reproducible: an internal error)."""
+    items = []
+    for c in camps:
+        ds = _decide_all(tests[c.key], got[c.key])
+        worst = set()
+        for t, d in zip(tests[c.key], ds):
+            kept = [got[c.key][i] for i in range(d.n_used)]
+            for u in t.members if t.share is None else ():
+                if kept:
+                    w = min(kept, key=lambda r: _worst_key(r, u))
+                    if "rtamt" not in w["results"][u]:
+                        worst.add(w["index"])
+        if worst:
+            items.append((jobs[c.key], [("sample", i, None) for i in sorted(worst)], True))
+    for _, batch in executor.map_unordered(run_runs, items, runner):
+        for res in batch:
+            old = got[res["campaign"]][res["index"]]
+            for u, r in res["results"].items():
+                if r["robustness"] != old["results"][u]["robustness"]:
+                    raise InternalError(
+                        f"the rerun of run {res['index']} of {res['campaign']} gave {u} robustness "
+                        f"{r['robustness']} instead of {old['results'][u]['robustness']}: runs are not reproducible"
+                    )
+                if "rtamt" in r:  # (a run without a trace has nothing to judge)
+                    old["results"][u]["rtamt"], old["results"][u]["agree"] = r["rtamt"], r["agree"]
 
 
 def _override_note(p_max, confidence, max_runs) -> str:
@@ -392,6 +469,23 @@ def _combine(decisions) -> str:
     if decisions and all(d == PASS for d in decisions):
         return PASS
     return UNDECIDED
+
+
+def _rtamt_record(uid, entries, got, det) -> tuple:
+    """(runs rtamt judged, runs where it disagrees with the twin) for ``uid``'s kept runs."""
+    checked, bad = 0, []
+    for c, t, d, _ in entries:
+        runs = [got[c.key][i] for i in range(d.n_used)] + det[c.key]
+        for u in t.members:
+            for r in runs:
+                x = r["results"][u]
+                if "rtamt" in x:
+                    checked += 1
+                    if not x["agree"]:
+                        bad.append(
+                            f"{u} {r['kind']}{r['index']} of {c.key} (rtamt {x['rtamt']}, twin {x['robustness']})"
+                        )
+    return checked, sorted(set(bad))
 
 
 def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall) -> FullResult:
@@ -470,11 +564,15 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall) -> F
         for slot in tasks.values():
             slot["decision"] = _combine(slot.pop("decisions"))
         stat = _combine([s["decision"] for s in tasks.values()])
+        checked, disagree = _rtamt_record(req.uid, per_uid[req.uid], got, det)
         if det_fail:
             verdict, reason = FAIL, "counterexample (deterministic FAIL): " + ", ".join(sorted(set(det_fail)))
         else:
             verdict = stat
             reason = f"statistical decision {stat} on every task" if stat != UNDECIDED else "undecided on a task"
+        if disagree:
+            verdict = INCONCLUSIVE
+            reason = "rtamt and the numpy twin disagree on " + ", ".join(disagree[:5])
         doc = {
             "uid": req.uid,
             "verdict": verdict,
@@ -483,6 +581,7 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall) -> F
             "requirement_claim": not note,
             "requirement_fingerprint": req.fingerprint,
             "claim_fingerprint": claim_fingerprint(req.claim),
+            "rtamt_check": {"runs": checked, "disagreements": disagree},
             "tasks": tasks,
         }
         if note:
