@@ -230,34 +230,23 @@ def test_the_twin_judges_as_the_rtamt_monitor_does():
 
 
 @pytest.mark.slow
-def test_reduced_full_campaign_on_the_compiled_loop(tmp_path, capsys):
-    """CTL-OBS-001's own claim (truth = nominal) at p_max 0.5, C 0.6: 2 runs a task and the nominal."""
-    rc = cli_main(
-        [
-            "--full",
-            "--only",
-            "CTL-OBS-001",
-            "--p-max",
-            "0.5",
-            "--confidence",
-            "0.6",
-            "--workers",
-            "1",
-            "--out",
-            str(tmp_path / "full"),
-        ]
-    )
-    assert rc == 0
+def test_reduced_full_campaign_on_the_compiled_loop(tmp_path):
+    """CTL-TRQ-001 alone (MIS-001's campaign, the flight arm at the "nominal" profile) at p_max 0.5,
+    C 0.6: 2 runs a task and the nominal, judged by the twin and cross-checked by rtamt."""
+    argv = ["--full", "--only", "CTL-TRQ-001", "--p-max", "0.5", "--confidence", "0.6", "--workers", "1"]
+    assert cli_main(argv + ["--out", str(tmp_path / "full")]) == 0
     doc = json.loads((tmp_path / "full" / "claims.json").read_text())
-    v = doc["requirements"]["CTL-OBS-001"]
-    assert set(doc["requirements"]) == {"CTL-OBS-001"}  # MIS-001 is judged only on all its campaigns
+    v = doc["requirements"]["CTL-TRQ-001"]
+    assert set(doc["requirements"]) == {"CTL-TRQ-001"}  # MIS-001 is judged only on all its campaigns
+    assert [c["campaign"] for c in doc["campaigns"]] == ["MIS-001/task1/AFTSMC", "MIS-001/task2/AFTSMC"]
     for slot in v["tasks"].values():
         ev = slot["statistics"]["claim"]
         assert ev["n"] == 2 and ev["requirement_claim"] is False and ev["decision"] in ("PASS", "FAIL")
-        assert slot["deterministic"][0]["verdict"] == "PASS"  # the nominal corner holds (measured 8.9 N.m margin)
+        assert slot["deterministic"][0]["kind"] == "nominal"
+    assert v["rtamt_check"] == {"runs": 6, "disagreements": []}
     rows = read_runs(tmp_path / "full" / doc["runs_file"])
     assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
-    assert np.isfinite([r["rob.CTL-OBS-001"] for r in rows]).all()
+    assert all(0 < r["peak_tau_Nm"] < 1e4 for r in rows) and np.isfinite([r["rob.CTL-TRQ-001"] for r in rows]).all()
 
 
 def test_rtamt_cross_checks_the_subset_and_a_disagreement_is_inconclusive(monkeypatch):
@@ -281,3 +270,27 @@ def test_rtamt_cross_checks_the_subset_and_a_disagreement_is_inconclusive(monkey
     v = full(reqs).verdicts["TST-A-001"]
     assert v["verdict"] == "INCONCLUSIVE" and v["statistical_decision"] == "PASS"
     assert "rtamt and the numpy twin disagree on TST-A-001 nominal0" in v["reason"]
+
+
+CHECKED = """
+[[req]]
+uid = "TST-ROB-003"
+title = "A deterministic check of the parent"
+statement = "The map holds."
+rationale = "Judged on the map, not on runs."
+parents = ["TST-MIS-001"]
+method = ["A"]
+level = "subsystem"
+status = "approved"
+  [req.acceptance]
+  checks = ["map-flight-margin"]
+"""
+
+
+@pytest.mark.parametrize("check, verdict", [("PASS", "PASS"), ("FAIL", "FAIL"), ("INCONCLUSIVE", "INCONCLUSIVE")])
+def test_a_parents_deterministic_check_joins_its_verdict(check, verdict):
+    reqs = reqset(trq("TST-A-001", 380.0), CHECKED, shares={"TST-A-001": None})
+    v = full(reqs, checks={"map-flight-margin": lambda d: (check, "synthetic")}).verdicts["TST-MIS-001"]
+    assert v["statistical_decision"] == "PASS" and v["verdict"] == verdict
+    assert v["checks"]["TST-ROB-003"][0]["verdict"] == check
+    assert "TST-ROB-003" in full(reqs).verdicts["TST-MIS-001"]["not_judged_here"]

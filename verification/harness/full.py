@@ -359,6 +359,7 @@ def run_full(
     progress=None,
     round_runs=None,
     rtamt_check: bool = True,
+    checks: dict | None = None,
 ) -> FullResult:
     """Run every claim's campaign to a decision (or to ``max_runs``) and judge the requirements.
 
@@ -378,6 +379,10 @@ def run_full(
         Runs per campaign per round (default ``max(MIN_ROUND, 4 CHUNK workers)``).
     rtamt_check : bool
         Cross-check the twin with rtamt (module doc); False only to time the bare campaign.
+    checks : dict, optional
+        Check name -> function(fmu_dir) -> (verdict, detail) (:func:`.checks.bind_checks`): the
+        deterministic checks of a parent's children without a criterion (CTL-ROB-003) run and
+        join the parent's verdict; None: they are named as not judged here.
     """
     t0 = time.perf_counter()
     check_overrides(p_max, confidence, max_runs)
@@ -424,7 +429,26 @@ def run_full(
             progress(", ".join(f"{c.key} {len(got[c.key])}" + (" done" if done[c.key] else "") for c in camps))
     if rtamt_check:
         _check_worst(camps, tests, jobs, got, executor, runner)
-    return _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, time.perf_counter() - t0)
+    checked = _run_checks(reqs, tests, checks) if checks is not None else None
+    return _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, time.perf_counter() - t0, checked)
+
+
+def _checked_children(reqs, uid) -> list:
+    """A parent's children judged by checks alone (no criterion, no claim)."""
+    return [k for k in reqs.children(uid) if reqs[k].criterion is None and reqs[k].claim is None and reqs[k].checks]
+
+
+def _run_checks(reqs, tests, checks) -> dict:
+    """uid -> check results of the checked children of the parents whose claims are tested."""
+    from .checks import run_check
+
+    parents = {t.uid for ts in tests.values() for t in ts if t.share is not None}
+    out = {}
+    for p in sorted(parents):
+        for k in _checked_children(reqs, p):
+            if k not in out:
+                out[k] = [run_check(c, None, checks) for c in reqs[k].checks]
+    return out
 
 
 def _check_worst(camps, tests, jobs, got, executor, runner) -> None:
@@ -488,7 +512,7 @@ def _rtamt_record(uid, entries, got, det) -> tuple:
     return checked, sorted(set(bad))
 
 
-def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall) -> FullResult:
+def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall, checked=None) -> FullResult:
     note = _override_note(p_max, confidence, max_runs)
     runs, camp_docs = [], []
     per_uid: dict = {}
@@ -564,7 +588,7 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall) -> F
         for slot in tasks.values():
             slot["decision"] = _combine(slot.pop("decisions"))
         stat = _combine([s["decision"] for s in tasks.values()])
-        checked, disagree = _rtamt_record(req.uid, per_uid[req.uid], got, det)
+        n_rtamt, disagree = _rtamt_record(req.uid, per_uid[req.uid], got, det)
         if det_fail:
             verdict, reason = FAIL, "counterexample (deterministic FAIL): " + ", ".join(sorted(set(det_fail)))
         else:
@@ -581,19 +605,27 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall) -> F
             "requirement_claim": not note,
             "requirement_fingerprint": req.fingerprint,
             "claim_fingerprint": claim_fingerprint(req.claim),
-            "rtamt_check": {"runs": checked, "disagreements": disagree},
+            "rtamt_check": {"runs": n_rtamt, "disagreements": disagree},
             "tasks": tasks,
         }
         if note:
             doc["note"] = note
         if req.claim.shares:
             doc["shares"] = dict(req.claim.shares)
-            unjudged = [k for k in reqs.children(req.uid) if reqs[k].criterion is None and reqs[k].claim is None]
-            if unjudged:
+            kids = _checked_children(reqs, req.uid)
+            if checked is None and kids:
                 doc["not_judged_here"] = {
-                    k: "a deterministic check (`freeswing verify` judges it); not part of the statistics"
-                    for k in unjudged
+                    k: "a deterministic check (`freeswing verify` judges it); not part of the statistics" for k in kids
                 }
+            elif kids:
+                doc["checks"] = {k: checked[k] for k in kids}
+                vs = [c["verdict"] for k in kids for c in checked[k]]
+                if FAIL in vs:
+                    bad = [k for k in kids if any(c["verdict"] == FAIL for c in checked[k])]
+                    doc["verdict"], doc["reason"] = FAIL, f"deterministic check fails: {', '.join(bad)}"
+                elif any(v != PASS for v in vs) and doc["verdict"] == PASS:
+                    doc["verdict"] = INCONCLUSIVE
+                    doc["reason"] = "statistics PASS; a deterministic check is not PASS: " + ", ".join(kids)
         verdicts[req.uid] = doc
     return FullResult(verdicts, camp_docs, runs, wall)
 

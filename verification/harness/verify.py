@@ -336,7 +336,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     if workers is not None and workers < 1:
         raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
     if getattr(o, "full", False):
-        return _full_main(o, runner)
+        return _full_main(o, runner, checks)
     for flag, attr in (("--p-max", "p_max"), ("--confidence", "confidence"), ("--max-runs", "max_runs")):
         if getattr(o, attr, None) is not None:
             raise FreeswingInputError(f"{flag}: allowed only with --full (the statistical campaign)")
@@ -396,11 +396,11 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     return 1 if (failed and getattr(o, "strict", False)) else 0
 
 
-def _full_main(o, runner=None) -> int:
+def _full_main(o, runner=None, checks=None) -> int:
     """``freeswing verify --full``: the statistical campaigns (:mod:`.full`); bad input exit 2 before any run."""
     from .full import check_overrides, print_summary, run_full, write_full
 
-    for flag, attr in (("--quick", "quick"), ("--reqif", "reqif"), ("--map", "map")):
+    for flag, attr in (("--quick", "quick"), ("--reqif", "reqif")):
         if getattr(o, attr, None):
             raise FreeswingInputError(f"{flag}: not with --full (the statistical campaign judges the claims only)")
     if getattr(o, "seed", None) is not None:
@@ -432,8 +432,28 @@ def _full_main(o, runner=None) -> int:
     def say(line):
         print(f"freeswing verify --full: {line}", file=sys.stderr, flush=True)
 
+    map_dir = getattr(o, "map", None)
+    if map_dir is not None and not Path(map_dir).is_dir():
+        raise FreeswingInputError(
+            f"--map {map_dir}: not a folder; allowed: the --out folder of `freeswing compare --map` (holding map.json)"
+        )
+    map_dir = out.parent / "compare" if map_dir is None else Path(map_dir)
     with make_executor(getattr(o, "workers", None), getattr(o, "scheduler", None)) as ex:
-        res = run_full(reqs, runner, ex, p_max=p_max, confidence=conf, max_runs=max_runs, only=only, progress=say)
+        from .checks import bind_checks
+
+        # a parent's deterministic checks (CTL-ROB-003 on the map, or its flight runs in process)
+        bound = {**bind_checks(map_dir, flight_runs=_flight_runs(map_dir, ex, req_dir, True)), **(checks or {})}
+        res = run_full(
+            reqs,
+            runner,
+            ex,
+            p_max=p_max,
+            confidence=conf,
+            max_runs=max_runs,
+            only=only,
+            progress=say,
+            checks=bound,
+        )
     prov = provenance(None, 0, False, runner_name)
     prov["mode"] = "full"
     paths = write_full(out, res, provenance=prov, command=shlex.join(argv))
