@@ -294,3 +294,67 @@ def test_a_parents_deterministic_check_joins_its_verdict(check, verdict):
     assert v["statistical_decision"] == "PASS" and v["verdict"] == verdict
     assert v["checks"]["TST-ROB-003"][0]["verdict"] == check
     assert "TST-ROB-003" in full(reqs).verdicts["TST-MIS-001"]["not_judged_here"]
+
+
+_CALLS = {"n": 0, "limit": 10**9}
+
+
+def interrupted_runner(scenario):
+    """The fake runner, until a bug of ours stops the campaign after ``limit`` runs."""
+    _CALLS["n"] += 1
+    if _CALLS["n"] > _CALLS["limit"]:
+        raise KeyError("interrupted (synthetic)")
+    return fake_runner(scenario)
+
+
+def _reqdir(tmp_path, seed=""):
+    d = tmp_path / "reqs"
+    d.mkdir(exist_ok=True)
+    body = trq("TST-C-001", 362.0).replace('  test = "clopper-pearson"', f'  test = "clopper-pearson"{seed}')
+    (d / "r.toml").write_text(PARENT.format(shares='{ "TST-C-001" = 1.0 }') + body)
+    return d
+
+
+def test_an_interrupted_campaign_resumes_to_the_same_results_and_refuses_other_ones(tmp_path, monkeypatch, capsys):
+    from verification.cli import main
+    from verification.errors import InternalError
+
+    d = _reqdir(tmp_path)
+    argv = ["--full", "--requirements", str(d), "--max-runs", "100", "--workers", "1"]
+    assert cli_main(argv + ["--out", str(tmp_path / "fresh")], runner=fake_runner) == 0
+    _CALLS.update(n=0, limit=40)  # the deterministic run and a round of 32, then the bug
+    with pytest.raises(InternalError, match="interrupted"):
+        cli_main(argv + ["--out", str(tmp_path / "cut")], runner=interrupted_runner)
+    assert (tmp_path / "cut" / "partial.jsonl").is_file() and not (tmp_path / "cut" / "claims.json").exists()
+    _CALLS.update(n=0, limit=10**9)
+    assert cli_main(argv + ["--out", str(tmp_path / "cut"), "--resume"], runner=interrupted_runner) == 0
+    assert _CALLS["n"] == 100 + 1 - 33  # the missing runs only (rtamt judged the worst run already: index < 100)
+    assert not (tmp_path / "cut" / "partial.jsonl").exists()
+
+    def doc(name):
+        x = json.loads((tmp_path / name / "claims.json").read_text())
+        return x["requirements"], [
+            {k: v for k, v in r.items() if k != "wall_s"} for r in read_runs(tmp_path / name / x["runs_file"])
+        ]
+
+    assert doc("cut") == doc("fresh")
+
+    # refused: other options, another seed (a changed claim), other sources; one line, exit 2
+    _CALLS.update(n=0, limit=33)
+    with pytest.raises(InternalError):
+        cli_main(argv + ["--out", str(tmp_path / "cut")], runner=interrupted_runner)
+    capsys.readouterr()
+    for extra, words in ((["--max-runs", "200"], "other options"),):
+        rc = main(["verify", *argv[:-4], "--workers", "1", *extra, "--out", str(tmp_path / "cut"), "--resume"])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and words in err and "\n" not in err, err
+    _reqdir(tmp_path, seed="\n  seed = 5")
+    rc = main(["verify", *argv, "--out", str(tmp_path / "cut"), "--resume"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "fingerprint" in err and "TST-C-001/task1/AFTSMC" in err, err
+    _reqdir(tmp_path)
+    monkeypatch.setattr("verification.fmu.build.content_hash", lambda *a, **k: "0" * 64)
+    rc = main(["verify", *argv, "--out", str(tmp_path / "cut"), "--resume"])
+    assert rc == 2 and "FMU sources changed" in capsys.readouterr().err
+    assert main(["verify", *argv, "--out", str(tmp_path / "nothing"), "--resume"]) == 2
+    assert "no interrupted campaign" in capsys.readouterr().err

@@ -10,6 +10,10 @@
   controller, seed and the members' requirement fingerprints (their claims included). Every
   campaign on one fingerprint is recorded, the overridden ones too, so no seed or run can be
   chosen after the fact.
+* :class:`PartialLog` / :func:`load_partial`: the checkpoint of a running campaign
+  (``partial.jsonl`` in the report folder: a header with the FMU sources' hash, every campaign's
+  fingerprint and the options, then one line per run); ``--resume`` continues from it, and refuses
+  on other sources, fingerprints (seeds included) or options.
 """
 
 from __future__ import annotations
@@ -20,9 +24,24 @@ import json
 from pathlib import Path
 
 from ..atomic import atomic_path
+from ..errors import FreeswingInputError
 from .fingerprints import canonical_sha256
 
-__all__ = ["RUN_COLUMNS", "run_rows", "write_runs", "read_runs", "campaign_fingerprint", "record_campaigns"]
+__all__ = [
+    "RUN_COLUMNS",
+    "run_rows",
+    "write_runs",
+    "read_runs",
+    "campaign_fingerprint",
+    "record_campaigns",
+    "PARTIAL",
+    "PartialLog",
+    "load_partial",
+    "check_resume",
+]
+
+#: the checkpoint file of a running campaign, in its report folder
+PARTIAL = "partial.jsonl"
 
 #: the fixed leading columns of the runs file
 RUN_COLUMNS = (
@@ -184,3 +203,74 @@ def record_campaigns(ledger_dir, result, provenance: dict, command: str, out) ->
             f.write(json.dumps(line, sort_keys=True) + "\n")
         paths.append(path)
     return paths
+
+
+class PartialLog:
+    """Append-only checkpoint: the header at creation, then the runs of each round.
+
+    Parameters
+    ----------
+    path : path-like
+        ``<out>/partial.jsonl``; its folder must exist.
+    header : dict
+        What a resume must match (``sources``, ``campaigns`` key -> fingerprint, ``options``).
+    keep : list of dict, optional
+        Runs of the interrupted campaign carried over (written after the header).
+    """
+
+    def __init__(self, path, header: dict, keep: list | None = None):
+        self.path = Path(path)
+        with atomic_path(self.path) as tmp, open(tmp, "w", encoding="utf-8") as f:
+            f.write(json.dumps({"header": header}, sort_keys=True) + "\n")
+            for r in keep or []:
+                f.write(json.dumps(r, sort_keys=True) + "\n")
+
+    def __call__(self, runs: list) -> None:
+        with open(self.path, "a", encoding="utf-8") as f:
+            for r in runs:
+                f.write(json.dumps(r, sort_keys=True) + "\n")
+            f.flush()
+
+    def close(self) -> None:
+        """The campaign finished and its outputs are written: the checkpoint goes."""
+        self.path.unlink(missing_ok=True)
+
+
+def load_partial(path) -> tuple:
+    """(header, runs) of a checkpoint; a torn last line (an interrupted write) is dropped."""
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    if not lines:
+        raise FreeswingInputError(f"--resume: {path} is empty; allowed: the checkpoint of an interrupted campaign")
+    try:
+        header = json.loads(lines[0])["header"]
+    except (ValueError, KeyError, TypeError):
+        raise FreeswingInputError(f"--resume: {path} has no checkpoint header") from None
+    runs = []
+    for i, ln in enumerate(lines[1:]):
+        try:
+            runs.append(json.loads(ln))
+        except ValueError:
+            if i != len(lines) - 2:
+                raise FreeswingInputError(f"--resume: {path}: line {i + 2} is not JSON") from None
+    return header, runs
+
+
+def check_resume(old: dict, new: dict) -> None:
+    """Refuse (one line, exit 2) to resume a checkpoint whose header differs from this campaign's."""
+    if old.get("sources") != new.get("sources"):
+        raise FreeswingInputError(
+            "--resume: the FMU sources changed since the interrupted campaign (content hash "
+            f"{str(old.get('sources'))[:12]} then, {str(new.get('sources'))[:12]} now); allowed: a fresh campaign"
+        )
+    if old.get("options") != new.get("options"):
+        raise FreeswingInputError(
+            f"--resume: other options ({new.get('options')}) than the interrupted campaign's "
+            f"({old.get('options')}); allowed: the same ones"
+        )
+    oc, nc = old.get("campaigns", {}), new.get("campaigns", {})
+    for key in sorted(set(oc) | set(nc)):
+        if oc.get(key) != nc.get(key):
+            raise FreeswingInputError(
+                f"--resume: campaign {key}: its fingerprint (seed, members' requirements and claims) differs "
+                "from the interrupted campaign's; allowed: a fresh campaign (without --resume)"
+            )

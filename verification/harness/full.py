@@ -59,6 +59,7 @@ __all__ = [
     "check_overrides",
     "cross_selected",
     "FullResult",
+    "checkpoint_header",
     "write_full",
     "print_summary",
 ]
@@ -266,7 +267,7 @@ def run_runs(item, runner) -> list:
         wall = time.perf_counter() - t0
         if trace is not None:
             status = str(trace.meta.get("status", "ok"))
-        results = {}
+        results: dict[str, dict] = {}
         for uid in c.members:
             if trace is None:
                 results[uid] = {"verdict": INCONCLUSIVE, "robustness": None, "reason": f"run {status}: {error}"}
@@ -360,6 +361,8 @@ def run_full(
     round_runs=None,
     rtamt_check: bool = True,
     checks: dict | None = None,
+    resume: list | None = None,
+    on_results=None,
 ) -> FullResult:
     """Run every claim's campaign to a decision (or to ``max_runs``) and judge the requirements.
 
@@ -383,6 +386,11 @@ def run_full(
         Check name -> function(fmu_dir) -> (verdict, detail) (:func:`.checks.bind_checks`): the
         deterministic checks of a parent's children without a criterion (CTL-ROB-003) run and
         join the parent's verdict; None: they are named as not judged here.
+    resume : list of dict, optional
+        Run results of an interrupted campaign (:func:`run_runs`' dicts, e.g. from
+        :func:`.claim_records.load_partial`): they are kept, and only the missing runs run.
+    on_results : callable(list of dict), optional
+        Called with the results of each round as they are gathered (the checkpoint).
     """
     t0 = time.perf_counter()
     check_overrides(p_max, confidence, max_runs)
@@ -398,6 +406,12 @@ def run_full(
     done = {c.key: False for c in camps}
     rr = round_runs or max(MIN_ROUND, 4 * CHUNK * int(getattr(executor, "workers", 1) or 1))
     check = None if rtamt_check else False
+    for res in resume or []:
+        if res["campaign"] in got:
+            _store(res, got, det)
+    for c in camps:
+        while nxt[c.key] in got[c.key]:
+            nxt[c.key] += 1
     first = True
     while True:
         items = []
@@ -405,23 +419,28 @@ def run_full(
             for c in camps:
                 specs = [("nominal", 0, None)]
                 specs += [("pinned", i, u) for u in c.members for i in range(len(reqs[u].plan.pinned))]
-                items.append((jobs[c.key], specs, check))
+                have = {(r["kind"], r["index"], r["owner"]) for r in det[c.key]}
+                specs = [sp for sp in specs if sp not in have]
+                if specs:
+                    items.append((jobs[c.key], specs, check))
             first = False
         for c in camps:
             if done[c.key]:
                 continue
             lo, hi = nxt[c.key], min(target[c.key], nxt[c.key] + rr)
-            for a in range(lo, hi, CHUNK):
-                items.append((jobs[c.key], [("sample", i, None) for i in range(a, min(a + CHUNK, hi))], check))
+            todo = [i for i in range(lo, hi) if i not in got[c.key]]
+            for a in range(0, len(todo), CHUNK):
+                items.append((jobs[c.key], [("sample", i, None) for i in todo[a : a + CHUNK]], check))
             nxt[c.key] = hi
-        if not items:
+        if not items and all(done.values()):
             break
+        new: list = []
         for _, batch in executor.map_unordered(run_runs, items, runner):
+            new += batch
             for res in batch:
-                if res["kind"] == "sample":
-                    got[res["campaign"]][res["index"]] = res
-                else:
-                    det[res["campaign"]].append(res)
+                _store(res, got, det)
+        if on_results is not None and new:
+            on_results(new)
         for c in camps:
             ds = _decide_all(tests[c.key], got[c.key])
             done[c.key] = all(is_final(d, t.test) for d, t in zip(ds, tests[c.key])) or nxt[c.key] >= target[c.key]
@@ -431,6 +450,13 @@ def run_full(
         _check_worst(camps, tests, jobs, got, executor, runner)
     checked = _run_checks(reqs, tests, checks) if checks is not None else None
     return _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, time.perf_counter() - t0, checked)
+
+
+def _store(res: dict, got: dict, det: dict) -> None:
+    if res["kind"] == "sample":
+        got[res["campaign"]][res["index"]] = res
+    else:
+        det[res["campaign"]].append(res)
 
 
 def _checked_children(reqs, uid) -> list:
@@ -628,6 +654,17 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall, chec
                     doc["reason"] = "statistics PASS; a deterministic check is not PASS: " + ", ".join(kids)
         verdicts[req.uid] = doc
     return FullResult(verdicts, camp_docs, runs, wall)
+
+
+def checkpoint_header(reqs, only, options: dict, sources: str) -> dict:
+    """What a resumed campaign must match: the sources' hash, each campaign's fingerprint, the options."""
+    from .claim_records import campaign_fingerprint
+
+    camps = {}
+    for c in claim_campaigns(reqs, only):
+        doc = {"campaign": c.key, "seed": c.seed, "members": list(c.members)}
+        camps[c.key] = campaign_fingerprint(doc, {u: reqs[u].fingerprint for u in c.members})
+    return {"format": 1, "sources": sources, "campaigns": camps, "options": options}
 
 
 def write_full(out, result: FullResult, *, provenance: dict, command: str, ledger_dir=None) -> dict:

@@ -68,6 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument(
         "--max-runs", dest="max_runs", type=int, default=None, help="--full: override every test's n / truncation"
     )
+    p.add_argument(
+        "--resume", action="store_true", help="--full: continue the interrupted campaign of --out (its partial.jsonl)"
+    )
     p.add_argument("--strict", action="store_true", help="exit 1 when a requirement FAILs")
     p.add_argument(
         "--only", action="append", default=None, metavar="UID", help="verify only this requirement (repeatable)"
@@ -340,6 +343,8 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     for flag, attr in (("--p-max", "p_max"), ("--confidence", "confidence"), ("--max-runs", "max_runs")):
         if getattr(o, attr, None) is not None:
             raise FreeswingInputError(f"{flag}: allowed only with --full (the statistical campaign)")
+    if getattr(o, "resume", False):
+        raise FreeswingInputError("--resume: allowed only with --full (the statistical campaign)")
     seed = int(getattr(o, "seed", 0) or 0)
     if seed < 0:
         raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
@@ -438,6 +443,28 @@ def _full_main(o, runner=None, checks=None) -> int:
             f"--map {map_dir}: not a folder; allowed: the --out folder of `freeswing compare --map` (holding map.json)"
         )
     map_dir = out.parent / "compare" if map_dir is None else Path(map_dir)
+    from ..fmu.build import content_hash
+    from .claim_groups import claim_campaigns
+    from .claim_records import PARTIAL, PartialLog, check_resume, load_partial
+    from .full import build_tests, checkpoint_header
+
+    camps = claim_campaigns(reqs, only)
+    if not camps:
+        raise FreeswingInputError("--full: no requirement in scope states a claim ([req.claim])")
+    build_tests(reqs, camps, p_max=p_max, confidence=conf, max_runs=max_runs, only=only)  # bad input: before any write
+    options = {"p_max": p_max, "confidence": conf, "max_runs": max_runs, "only": sorted(only or [])}
+    header = checkpoint_header(reqs, only, options, content_hash())
+    keep = None
+    if getattr(o, "resume", False):
+        if not (out / PARTIAL).is_file():
+            raise FreeswingInputError(
+                f"--resume: no interrupted campaign in {out} (no {PARTIAL}); allowed: without --resume"
+            )
+        old, keep = load_partial(out / PARTIAL)
+        check_resume(old, header)
+        say(f"resuming: {len(keep)} runs of the interrupted campaign kept")
+    out.mkdir(parents=True, exist_ok=True)
+    log = PartialLog(out / PARTIAL, header, keep)
     with make_executor(getattr(o, "workers", None), getattr(o, "scheduler", None)) as ex:
         from .checks import bind_checks
 
@@ -453,10 +480,13 @@ def _full_main(o, runner=None, checks=None) -> int:
             only=only,
             progress=say,
             checks=bound,
+            resume=keep,
+            on_results=log,
         )
     prov = provenance(None, 0, False, runner_name)
     prov["mode"] = "full"
     paths = write_full(out, res, provenance=prov, command=shlex.join(argv))
+    log.close()
     print_summary(res)
     print(f"claims: {paths['claims']}; runs: {paths['runs']}")
     failed = any(v["verdict"] == FAIL for v in res.verdicts.values())
