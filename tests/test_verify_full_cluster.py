@@ -1,0 +1,55 @@
+"""The statistical campaign gives the same verdicts and per-run robustness on one process, a local
+pool of 2 and a Dask LocalCluster of 2 (the decision rests on the run-index prefix, not on the order
+runs finish in). Fake runs (tests/verify_fakes.py): the comparison is about the executors."""
+
+from __future__ import annotations
+
+import logging
+
+import pytest
+
+from tests.test_verify_full import reqset, trq
+from tests.verify_fakes import fake_runner
+from verification.harness.executors import LocalPoolExecutor, SerialExecutor
+from verification.harness.full import run_full
+
+
+def _kept(res):
+    return [(r["campaign"], r["kind"], r["index"], r["point"], r["results"]) for r in res.runs]
+
+
+def _verdicts(res):
+    return {u: (v["verdict"], v["tasks"]) for u, v in res.verdicts.items()}
+
+
+REQS = (trq("TST-C-001", 362.0, test="sprt"), trq("TST-A-001", 380.0))
+
+
+def test_local_pool_and_one_process_agree():
+    reqs = reqset(*REQS)
+    ref = run_full(reqs, fake_runner, SerialExecutor(), max_runs=150)
+    with LocalPoolExecutor(2) as ex:
+        pool = run_full(reqs, fake_runner, ex, max_runs=150, round_runs=7)
+    assert _verdicts(pool) == _verdicts(ref) and _kept(pool) == _kept(ref)
+
+
+@pytest.mark.cluster
+def test_dask_local_cluster_and_one_process_agree():
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    from verification.harness.dask_executor import DaskExecutor
+
+    reqs = reqset(*REQS)
+    ref = run_full(reqs, fake_runner, SerialExecutor(), max_runs=150)
+    with LocalCluster(
+        n_workers=2,
+        processes=True,
+        host="127.0.0.1",
+        threads_per_worker=1,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
+    ) as cl:
+        with DaskExecutor(cl.scheduler_address) as ex:
+            dask = run_full(reqs, fake_runner, ex, max_runs=150)
+    assert _verdicts(dask) == _verdicts(ref) and _kept(dask) == _kept(ref)
