@@ -358,3 +358,30 @@ def test_an_interrupted_campaign_resumes_to_the_same_results_and_refuses_other_o
     assert rc == 2 and "FMU sources changed" in capsys.readouterr().err
     assert main(["verify", *argv, "--out", str(tmp_path / "nothing"), "--resume"]) == 2
     assert "no interrupted campaign" in capsys.readouterr().err
+
+
+def shifted_runner(scenario):
+    """The fake runner with the joint angles off by 1e-6 rad: an FMU that does not match the loop."""
+    tr = fake_runner(scenario)
+    tr.signals["q"] = tr.signals["q"] + 1e-6
+    return tr
+
+
+@pytest.mark.parametrize("fmu, verdict", [(fake_runner, "PASS"), (shifted_runner, "INCONCLUSIVE")])
+def test_the_fmu_reruns_check_the_loop(fmu, verdict):
+    reqs = reqset(trq("TST-C-001", 362.0))
+    res = full(reqs, max_runs=200, fmu_runner=fmu)
+    v = res.verdicts["TST-C-001"]
+    kept = [r for r in res.runs if r["kind"] == "sample"]
+    rerun = [r for r in kept if "fmu_check" in r]
+    fails = [r for r in kept if r["results"]["TST-C-001"]["verdict"] != "PASS"]
+    assert {r["index"] for r in fails} <= {r["index"] for r in rerun}  # every failure
+    assert len(rerun) >= len(fails) + 3 - 1 and v["fmu_check"]["runs"] == len(rerun)
+    assert all(r["runner"] == "inprocess" for r in kept)
+    assert v["verdict"] == verdict and v["statistical_decision"] == "PASS"
+    if verdict == "INCONCLUSIVE":
+        assert "the FMU rerun differs" in v["reason"] and all(not r["fmu_check"]["ok"] for r in rerun)
+        assert rerun[0]["fmu_check"]["max_abs_diff"] == pytest.approx(1e-6)
+    else:
+        assert v["fmu_check"]["differ"] == [] and all(r["fmu_check"]["max_abs_diff"] == 0.0 for r in rerun)
+    assert full(reqs, max_runs=200).verdicts["TST-C-001"]["fmu_check"] == "not run (no FMU runner)"

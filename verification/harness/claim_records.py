@@ -1,8 +1,9 @@
 """What a statistical campaign keeps: per-run summaries in one columnar file, and the ledger.
 
 * :func:`write_runs`: one row per run (campaign, task, kind, index, run seed, status, wall time,
-  peak active torque, every envelope dimension ``p.<dim>``, and per member ``rob.<uid>`` and
-  ``verdict.<uid>``, ``failure`` for any member) as ``runs.parquet`` when pyarrow is installed,
+  peak active torque, ``failure`` for any member, the runner and the FMU rerun's ``fmu_ok`` and
+  ``fmu_max_abs_diff`` (rad) where it ran, every envelope dimension ``p.<dim>``, and per member
+  ``rob.<uid>`` and ``verdict.<uid>``) as ``runs.parquet`` when pyarrow is installed,
   else ``runs.csv`` (the same columns; docs/verification.md says why CSV is the default here).
   Any run is re-run from (campaign, seed, task, index) alone.
 * :func:`record_campaigns`: one JSON line per campaign appended to
@@ -56,6 +57,9 @@ RUN_COLUMNS = (
     "wall_s",
     "peak_tau_Nm",
     "failure",
+    "runner",
+    "fmu_ok",
+    "fmu_max_abs_diff",
 )
 
 
@@ -84,6 +88,9 @@ def run_rows(runs: list) -> tuple:
             "wall_s": r["wall_s"],
             "peak_tau_Nm": r["peak_tau_Nm"],
             "failure": any(v["verdict"] != "PASS" for v in r["results"].values()),
+            "runner": r.get("runner", "inprocess"),
+            "fmu_ok": r["fmu_check"]["ok"] if "fmu_check" in r else None,
+            "fmu_max_abs_diff": _num(r["fmu_check"]["max_abs_diff"]) if "fmu_check" in r else None,
         }
         row.update({f"p.{d}": float(v) for d, v in r["point"].items()})
         for u, v in r["results"].items():
@@ -151,9 +158,9 @@ def read_runs(path) -> list:
                     d[k] = None
                 elif k in ("index", "run_seed"):
                     d[k] = int(v)
-                elif k == "failure":
+                elif k in ("failure", "fmu_ok"):
                     d[k] = v == "True"
-                elif k.startswith(("p.", "rob.")) or k in ("wall_s", "peak_tau_Nm"):
+                elif k.startswith(("p.", "rob.")) or k in ("wall_s", "peak_tau_Nm", "fmu_max_abs_diff"):
                     d[k] = float(v)
                 else:
                     d[k] = v

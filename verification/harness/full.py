@@ -20,6 +20,13 @@ random :data:`CROSS_SHARE` of the later ones (drawn from (seed, task, index)), e
 deterministic run and, re-run at the end, the worst kept run of each member. A disagreement beyond
 the twin tolerance makes the member's verdict INCONCLUSIVE, the run named.
 
+The FMUs check the loop (:func:`fmu_check_runs`, when an FMU runner is given): every failure, the
+worst kept run of each member and a random :data:`FMU_SHARE` of the kept runs (at least
+:data:`FMU_MIN`) re-run through the FMU co-simulation over the full horizon; the true joint angles
+must agree within FMU-CMP-001's 1e-9 rad and every member's judged robustness within the twin
+tolerance, else the member's verdict is INCONCLUSIVE, the run named. A rerun run carries
+``fmu_check = {max_abs_diff, ok, robustness}``; every run carries ``runner = "inprocess"``.
+
 Counterexamples stay counterexamples: the nominal point and every counted pin of a member run too,
 judged the same way; one that fails is a deterministic FAIL of that member whatever the statistics
 say (both are in the evidence). ``--p-max``, ``--confidence`` and ``--max-runs`` override the files'
@@ -70,13 +77,22 @@ MIN_ROUND = 32
 #: rtamt cross-checks every run below this index, and this share of the later ones
 CROSS_MIN = 100
 CROSS_SHARE = 0.05
+#: FMU reruns: this share of the kept runs (at least FMU_MIN), besides the failures and worst runs
+FMU_SHARE = 0.01
+FMU_MIN = 3
+#: the FMU co-simulation's joint angles must match the in-process loop's within this (FMU-CMP-001), rad
+FMU_Q_TOL = 1e-9
+
+
+def _u(seed: int, task: int, index: int, stream: int) -> float:
+    return float(np.random.default_rng(np.random.SeedSequence([seed, task, index, stream])).random())
 
 
 def cross_selected(seed: int, task: int, index: int) -> bool:
     """True when run ``index`` of a campaign is in rtamt's random subset (depends on (seed, task, index) only)."""
     if index < CROSS_MIN:
         return True
-    return bool(np.random.default_rng(np.random.SeedSequence([seed, task, index, 1])).random() < CROSS_SHARE)
+    return _u(seed, task, index, 1) < CROSS_SHARE
 
 
 def _agree(a, b) -> bool:
@@ -291,6 +307,7 @@ def run_runs(item, runner) -> list:
                 "kind": kind,
                 "index": int(index),
                 "owner": owner,
+                "runner": "inprocess",
                 "run_seed": int(run_seed),
                 "status": status,
                 "error": error,
@@ -301,6 +318,73 @@ def run_runs(item, runner) -> list:
             }
         )
     return out
+
+
+def fmu_check_runs(item, runner, fmu_runner) -> list:
+    """Re-run samples of one campaign on the in-process loop and on the FMUs and compare (in a worker).
+
+    Parameters
+    ----------
+    item : (Job, list of int)
+        The campaign and the run indices.
+    runner, fmu_runner : callable(Scenario) -> Trace
+        The in-process loop and the FMU co-simulation.
+
+    Returns
+    -------
+    list of dict
+        Per run: ``campaign, index`` and ``fmu_check = {max_abs_diff, ok, robustness, error}``
+        (``max_abs_diff``: of the true joint angles, rad; ``robustness``: member uid ->
+        ``{inprocess, fmu}``).
+    """
+    job, indices = item
+    c = job.campaign
+    out = []
+    for index in indices:
+        point, run_seed = _point(job, "sample", index, None)
+        sc = scenario_for(job.ref, c.task, c.controller, point, name=f"{c.name}-fmu{index}", seed=run_seed)
+        check: dict = {"max_abs_diff": None, "ok": False, "robustness": {}, "error": ""}
+        a, ea = _try_run(runner, sc, "in-process")
+        b, eb = _try_run(fmu_runner, sc, "FMU")
+        check["error"] = "; ".join(e for e in (ea, eb) if e)
+        if a is None or b is None:
+            check["ok"] = a is None and b is None  # both runs failed: the same evidence
+        else:
+            n = min(len(a.t), len(b.t))
+            dq = float(np.max(np.abs(a.truth("q")[:n] - b.truth("q")[:n]))) if n else math.inf
+            ok = len(a.t) == len(b.t) and dq <= FMU_Q_TOL
+            for uid in c.members:
+                ra = twin_evaluate(job.reqs[uid].criterion, a).robustness
+                rb = twin_evaluate(job.reqs[uid].criterion, b).robustness
+                check["robustness"][uid] = {"inprocess": _jsonable(ra), "fmu": _jsonable(rb)}
+                ok = ok and _agree(ra, rb)
+            check["max_abs_diff"], check["ok"] = _jsonable(dq), bool(ok)
+        out.append({"campaign": c.key, "index": int(index), "fmu_check": check})
+    return out
+
+
+def _try_run(runner, sc, what: str) -> tuple:
+    """(trace, "") or (None, why) when the simulated system failed; a bug of ours raises."""
+    try:
+        return runner(sc), ""
+    except FreeswingInputError as exc:
+        return None, f"{what}: input-error: {exc}"
+    except Exception as exc:
+        if not isinstance(exc, run_failure_types()):
+            raise InternalError(f"the {what} rerun of {sc.name} raised {type(exc).__name__}: {exc}") from exc
+        return None, f"{what}: {type(exc).__name__}: {exc}"
+
+
+def _fmu_selection(c: ClaimCampaign, kept: list, members) -> list:
+    """Indices of the kept runs the FMUs re-run: failures, each member's worst, a random share (>= FMU_MIN)."""
+    sel = {r["index"] for r in kept if _fails(r, members)}
+    for u in members:
+        if kept:
+            sel.add(min(kept, key=lambda r: _worst_key(r, u))["index"])
+    us = sorted((_u(c.seed, c.task, r["index"], 2), r["index"]) for r in kept)
+    want = max(FMU_MIN, math.ceil(FMU_SHARE * len(kept)))
+    sel |= {i for _, i in us[:want]}
+    return sorted(sel)
 
 
 # =============================================================================== driver
@@ -363,6 +447,7 @@ def run_full(
     checks: dict | None = None,
     resume: list | None = None,
     on_results=None,
+    fmu_runner=None,
 ) -> FullResult:
     """Run every claim's campaign to a decision (or to ``max_runs``) and judge the requirements.
 
@@ -391,6 +476,9 @@ def run_full(
         :func:`.claim_records.load_partial`): they are kept, and only the missing runs run.
     on_results : callable(list of dict), optional
         Called with the results of each round as they are gathered (the checkpoint).
+    fmu_runner : callable(Scenario) -> Trace, optional
+        The FMU co-simulation that re-runs the selected runs (module doc); None: no FMU check
+        (the evidence says so).
     """
     t0 = time.perf_counter()
     check_overrides(p_max, confidence, max_runs)
@@ -448,8 +536,22 @@ def run_full(
             progress(", ".join(f"{c.key} {len(got[c.key])}" + (" done" if done[c.key] else "") for c in camps))
     if rtamt_check:
         _check_worst(camps, tests, jobs, got, executor, runner)
+    if fmu_runner is not None:
+        _fmu_checks(camps, tests, jobs, got, executor, runner, fmu_runner)
     checked = _run_checks(reqs, tests, checks) if checks is not None else None
     return _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, time.perf_counter() - t0, checked)
+
+
+def _fmu_checks(camps, tests, jobs, got, executor, runner, fmu_runner) -> None:
+    items = []
+    for c in camps:
+        used = max((d.n_used for d in _decide_all(tests[c.key], got[c.key])), default=0)
+        kept = [got[c.key][i] for i in range(used)]
+        idx = _fmu_selection(c, kept, c.members)
+        items += [(jobs[c.key], idx[a : a + CHUNK]) for a in range(0, len(idx), CHUNK)]
+    for _, batch in executor.map_unordered(fmu_check_runs, items, runner, fmu_runner):
+        for r in batch:
+            got[r["campaign"]][r["index"]]["fmu_check"] = r["fmu_check"]
 
 
 def _store(res: dict, got: dict, det: dict) -> None:
@@ -538,6 +640,20 @@ def _rtamt_record(uid, entries, got, det) -> tuple:
     return checked, sorted(set(bad))
 
 
+def _fmu_record(entries, got) -> tuple:
+    """(kept runs the FMUs re-ran, those that differ) over the campaigns of one requirement's tests."""
+    n, bad = 0, []
+    for c, _t, d, _ in entries:
+        for i in range(d.n_used):
+            fc = got[c.key][i].get("fmu_check")
+            if fc is not None:
+                n += 1
+                if not fc["ok"]:
+                    err = f", {fc['error']}" if fc["error"] else ""
+                    bad.append(f"run {i} of {c.key} (max |dq| {fc['max_abs_diff']} rad{err})")
+    return n, sorted(set(bad))
+
+
 def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall, checked=None) -> FullResult:
     note = _override_note(p_max, confidence, max_runs)
     runs, camp_docs = [], []
@@ -615,6 +731,7 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall, chec
             slot["decision"] = _combine(slot.pop("decisions"))
         stat = _combine([s["decision"] for s in tasks.values()])
         n_rtamt, disagree = _rtamt_record(req.uid, per_uid[req.uid], got, det)
+        n_fmu, fmu_bad = _fmu_record(per_uid[req.uid], got)
         if det_fail:
             verdict, reason = FAIL, "counterexample (deterministic FAIL): " + ", ".join(sorted(set(det_fail)))
         else:
@@ -623,6 +740,9 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall, chec
         if disagree:
             verdict = INCONCLUSIVE
             reason = "rtamt and the numpy twin disagree on " + ", ".join(disagree[:5])
+        elif fmu_bad:
+            verdict = INCONCLUSIVE
+            reason = "the FMU rerun differs from the in-process run on " + ", ".join(fmu_bad[:5])
         doc = {
             "uid": req.uid,
             "verdict": verdict,
@@ -632,6 +752,7 @@ def _judge(reqs, camps, tests, got, det, p_max, confidence, max_runs, wall, chec
             "requirement_fingerprint": req.fingerprint,
             "claim_fingerprint": claim_fingerprint(req.claim),
             "rtamt_check": {"runs": n_rtamt, "disagreements": disagree},
+            "fmu_check": {"runs": n_fmu, "differ": fmu_bad} if n_fmu else "not run (no FMU runner)",
             "tasks": tasks,
         }
         if note:

@@ -339,7 +339,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     if workers is not None and workers < 1:
         raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
     if getattr(o, "full", False):
-        return _full_main(o, runner, checks)
+        return _full_main(o, runner, checks, (extra_runners or {}).get("fmu"))
     for flag, attr in (("--p-max", "p_max"), ("--confidence", "confidence"), ("--max-runs", "max_runs")):
         if getattr(o, attr, None) is not None:
             raise FreeswingInputError(f"{flag}: allowed only with --full (the statistical campaign)")
@@ -401,8 +401,12 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     return 1 if (failed and getattr(o, "strict", False)) else 0
 
 
-def _full_main(o, runner=None, checks=None) -> int:
-    """``freeswing verify --full``: the statistical campaigns (:mod:`.full`); bad input exit 2 before any run."""
+def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
+    """``freeswing verify --full``: the statistical campaigns (:mod:`.full`); bad input exit 2 before any run.
+
+    ``runner`` None: the compiled in-process loop, checked against the FMU co-simulation (built or
+    taken from the cache); a custom ``runner`` (tests) is checked against ``fmu_runner`` if given.
+    """
     from .full import check_overrides, print_summary, run_full, write_full
 
     for flag, attr in (("--quick", "quick"), ("--reqif", "reqif")):
@@ -463,6 +467,10 @@ def _full_main(o, runner=None, checks=None) -> int:
         old, keep = load_partial(out / PARTIAL)
         check_resume(old, header)
         say(f"resuming: {len(keep)} runs of the interrupted campaign kept")
+    if runner_name == "inprocess" and fmu_runner is None:
+        from ..fmu.build import build_fmus
+
+        fmu_runner = CosimRunner(build_fmus(progress=sys.stderr.isatty()).directory)
     out.mkdir(parents=True, exist_ok=True)
     log = PartialLog(out / PARTIAL, header, keep)
     with make_executor(getattr(o, "workers", None), getattr(o, "scheduler", None)) as ex:
@@ -482,6 +490,7 @@ def _full_main(o, runner=None, checks=None) -> int:
             checks=bound,
             resume=keep,
             on_results=log,
+            fmu_runner=fmu_runner,
         )
     prov = provenance(None, 0, False, runner_name)
     prov["mode"] = "full"
