@@ -232,7 +232,8 @@ def test_the_twin_judges_as_the_rtamt_monitor_does():
 @pytest.mark.slow
 def test_reduced_full_campaign_on_the_compiled_loop(tmp_path):
     """CTL-TRQ-001 alone (MIS-001's campaign, the flight arm at the "nominal" profile) at p_max 0.5,
-    C 0.6: 2 runs a task and the nominal, judged by the twin and cross-checked by rtamt."""
+    C 0.6: 2 runs a task and the nominal, judged by the twin, cross-checked by rtamt and re-run
+    through the FMUs (the build cache's, or built first)."""
     argv = ["--full", "--only", "CTL-TRQ-001", "--p-max", "0.5", "--confidence", "0.6", "--workers", "1"]
     assert cli_main(argv + ["--out", str(tmp_path / "full")]) == 0
     doc = json.loads((tmp_path / "full" / "claims.json").read_text())
@@ -244,6 +245,7 @@ def test_reduced_full_campaign_on_the_compiled_loop(tmp_path):
         assert ev["n"] == 2 and ev["requirement_claim"] is False and ev["decision"] in ("PASS", "FAIL")
         assert slot["deterministic"][0]["kind"] == "nominal"
     assert v["rtamt_check"] == {"runs": 6, "disagreements": []}
+    assert v["fmu_check"] == {"runs": 4, "differ": []}  # every kept sample re-run through the FMUs, matching
     rows = read_runs(tmp_path / "full" / doc["runs_file"])
     assert len(rows) == 6 and all(r["status"] == "ok" for r in rows)
     assert all(0 < r["peak_tau_Nm"] < 1e4 for r in rows) and np.isfinite([r["rob.CTL-TRQ-001"] for r in rows]).all()
