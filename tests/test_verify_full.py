@@ -172,7 +172,9 @@ def test_written_outputs_runs_file_and_a_ledger_line_per_campaign(tmp_path):
     reqs = reqset(trq("TST-A-001", 380.0))
     for _ in range(2):
         res = full(reqs)
-        paths = write_full(tmp_path / "full", res, provenance={"git_commit": "x"}, command="freeswing verify --full")
+        paths = write_full(
+            tmp_path / "full", res, provenance={"git_commit": "x"}, command="freeswing verify --full", reqs=reqs
+        )
     rows = read_runs(paths["runs"])
     assert len(rows) == res.n_runs and {"p.link_mass_pct", "rob.TST-A-001", "verdict.TST-A-001"} <= set(rows[0])
     samples = [r for r in rows if r["kind"] == "sample"]
@@ -186,6 +188,13 @@ def test_written_outputs_runs_file_and_a_ledger_line_per_campaign(tmp_path):
     assert len(lines) == 2 and lines[0]["fingerprint"] == lines[1]["fingerprint"] == ledger.stem
     ev = json.loads((tmp_path / "full" / "evidence" / "TST-A-001.json").read_text())
     assert ev["statistics"]["tasks"]["regulate-two-passive"]["statistics"]["claim"]["decision"] == "PASS"
+    import xml.etree.ElementTree as ET
+
+    suite = ET.parse(tmp_path / "full" / "junit.xml").getroot().find("testsuite")
+    assert (suite.get("tests"), suite.get("failures")) == ("2", "0")
+    props = {p.get("name"): p.get("value") for p in suite.find("testcase[@name='TST-A-001: Torque bound']/properties")}
+    key = "regulate-two-passive.TST-A-001/task1/AFTSMC"
+    assert props[f"{key}.decision"] == "'PASS'" and props[f"{key}.n"] == str(S.zero_failure_runs(0.1, 0.9))
 
 
 @pytest.mark.parametrize(

@@ -11,6 +11,8 @@
   controller, seed and the members' requirement fingerprints (their claims included). Every
   campaign on one fingerprint is recorded, the overridden ones too, so no seed or run can be
   chosen after the fact.
+* :func:`junit_xml`: ``junit.xml`` of the statistical verdicts, one testcase per requirement with
+  its statistics per task as properties (FAIL a failure, INCONCLUSIVE an error, UNDECIDED skipped).
 * :class:`PartialLog` / :func:`load_partial`: the checkpoint of a running campaign
   (``partial.jsonl`` in the report folder: a header with the FMU sources' hash, every campaign's
   fingerprint and the options, then one line per run); ``--resume`` continues from it, and refuses
@@ -39,6 +41,7 @@ __all__ = [
     "PartialLog",
     "load_partial",
     "check_resume",
+    "junit_xml",
 ]
 
 #: the checkpoint file of a running campaign, in its report folder
@@ -281,3 +284,45 @@ def check_resume(old: dict, new: dict) -> None:
                 f"--resume: campaign {key}: its fingerprint (seed, members' requirements and claims) differs "
                 "from the interrupted campaign's; allowed: a fresh campaign (without --resume)"
             )
+
+
+def junit_xml(reqs, verdicts: dict) -> bytes:
+    """JUnit XML of a statistical campaign's verdicts (requirement order).
+
+    Per testcase the properties ``uid``, ``verdict``, ``statistical_decision``, ``fingerprint``,
+    ``requirement_claim`` and per task and campaign ``<task>.<campaign>.{test, p_max, confidence,
+    n, failures, lower, upper, decision}``.
+    """
+    import xml.etree.ElementTree as ET
+
+    uids = [r.uid for r in reqs if r.uid in verdicts]
+    count = {k: sum(verdicts[u]["verdict"] == k for u in uids) for k in ("FAIL", "INCONCLUSIVE", "UNDECIDED")}
+    suite = ET.Element(
+        "testsuite",
+        name="freeswing-verify-full",
+        tests=str(len(uids)),
+        failures=str(count["FAIL"]),
+        errors=str(count["INCONCLUSIVE"]),
+        skipped=str(count["UNDECIDED"]),
+    )
+    for u in uids:
+        v, req = verdicts[u], reqs[u]
+        tc = ET.SubElement(suite, "testcase", classname=f"requirements.{Path(req.file).stem}", name=f"{u}: {req.title}")
+        props = ET.SubElement(tc, "properties")
+        for k in ("uid", "verdict", "statistical_decision", "requirement_fingerprint", "requirement_claim"):
+            ET.SubElement(props, "property", name=k, value=str(v[k]))
+        for tname, slot in v["tasks"].items():
+            evs = [slot["statistics"]["claim"]] if "claim" in slot["statistics"] else []
+            evs += list(slot["statistics"].get("campaigns", {}).values())
+            for ev in evs:
+                for k in ("test", "p_max", "confidence", "n", "failures", "lower", "upper", "decision"):
+                    ET.SubElement(props, "property", name=f"{tname}.{ev['campaign']}.{k}", value=repr(ev[k]))
+        kind = {"FAIL": "failure", "INCONCLUSIVE": "error"}.get(v["verdict"])
+        if kind:
+            ET.SubElement(tc, kind, message=v["reason"], type=v["verdict"]).text = v["reason"]
+        elif v["verdict"] == "UNDECIDED":
+            ET.SubElement(tc, "skipped", message=f"UNDECIDED: {v['reason']}")
+    root = ET.Element("testsuites")
+    root.append(suite)
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)

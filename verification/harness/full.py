@@ -788,8 +788,9 @@ def checkpoint_header(reqs, only, options: dict, sources: str) -> dict:
     return {"format": 1, "sources": sources, "campaigns": camps, "options": options}
 
 
-def write_full(out, result: FullResult, *, provenance: dict, command: str, ledger_dir=None) -> dict:
-    """Write ``claims.json``, ``evidence/<uid>.json``, the runs file and the ledger lines.
+def write_full(out, result: FullResult, *, provenance: dict, command: str, ledger_dir=None, reqs=None) -> dict:
+    """Write ``claims.json``, ``evidence/<uid>.json``, the runs file, the ledger lines and (given
+    ``reqs``) ``junit.xml`` (:func:`.claim_records.junit_xml`).
 
     Returns
     -------
@@ -812,6 +813,11 @@ def write_full(out, result: FullResult, *, provenance: dict, command: str, ledge
     runs_path = write_runs(out, result.runs)
     doc["runs_file"] = runs_path.name
     claims = write_text(out / "claims.json", json.dumps(doc, indent=1, sort_keys=True, default=str))
+    if reqs is not None:
+        from ..atomic import write_bytes
+        from .claim_records import junit_xml
+
+        write_bytes(out / "junit.xml", junit_xml(reqs, result.verdicts))
     for uid, v in result.verdicts.items():
         write_text(out / "evidence" / f"{uid}.json", json.dumps({"statistics": v}, indent=1, sort_keys=True))
     ledger = record_campaigns(

@@ -494,7 +494,7 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
         )
     prov = provenance(None, 0, False, runner_name)
     prov["mode"] = "full"
-    paths = write_full(out, res, provenance=prov, command=shlex.join(argv))
+    paths = write_full(out, res, provenance=prov, command=shlex.join(argv), reqs=reqs)
     log.close()
     print_summary(res)
     print(f"claims: {paths['claims']}; runs: {paths['runs']}")
