@@ -396,3 +396,16 @@ def test_the_fmu_reruns_check_the_loop(fmu, verdict):
     else:
         assert v["fmu_check"]["differ"] == [] and all(r["fmu_check"]["max_abs_diff"] == 0.0 for r in rerun)
     assert full(reqs, max_runs=200).verdicts["TST-C-001"]["fmu_check"] == "not run (no FMU runner)"
+
+
+def test_max_runs_too_small_names_the_largest_need():
+    from verification.errors import FreeswingInputError
+
+    reqs = reqset(trq("TST-A-001", 380.0, test="sprt"), trq("TST-B-001", 380.0))
+    camps = claim_campaigns(reqs)
+    with pytest.raises(FreeswingInputError, match=r"below the 42 runs") as ei:  # the SPRT's (the fixed-n: 22)
+        build_tests(reqs, camps, max_runs=10)
+    assert "of TST-A-001 on TST-A-001/task1/AFTSMC needs (the most of the 4 tests" in str(ei.value)
+    with pytest.raises(FreeswingInputError, match=r"--max-runs 41: below the 42 runs .* of the 1 test it"):
+        build_tests(reqs, camps, max_runs=41)
+    build_tests(reqs, camps, max_runs=42)  # enough for every test

@@ -54,7 +54,16 @@ from .campaign import run_failure_types, scenario_for
 from .claim_groups import ClaimCampaign, claim_campaigns, members_of
 from .claims import claim_fingerprint, sample
 from .monitors import _TWIN_RTOL, FAIL, INCONCLUSIVE, PASS, evaluate
-from .statistics import UNDECIDED, check_claim_numbers, decide, evidence, is_final, make_test
+from .statistics import (
+    UNDECIDED,
+    ClopperPearsonTest,
+    check_claim_numbers,
+    decide,
+    evidence,
+    is_final,
+    make_test,
+    zero_failure_runs,
+)
 from .twin import twin_evaluate
 
 __all__ = [
@@ -176,8 +185,18 @@ def _make(claim, where, p_max, confidence, max_runs, scale=1.0):
     try:
         return make_test(claim.test, P, C, max_runs=M, **sprt)
     except FreeswingInputError as exc:
-        flag = "--max-runs" if max_runs is not None else "claim"
-        raise FreeswingInputError(f"{flag}: {where}: {exc}") from None
+        if max_runs is None:
+            raise FreeswingInputError(f"claim: {where}: {exc}") from None
+        t = make_test(claim.test, P, C, **sprt)  # at its default size: what a zero-failure PASS needs
+        need = (
+            t.n if isinstance(t, ClopperPearsonTest) else max(zero_failure_runs(P, C), math.ceil(t.wald_accept_offset))
+        )
+        raise _TooFew(need, where) from None
+
+
+class _TooFew(Exception):
+    def __init__(self, need: int, where: str):
+        self.need, self.where = need, where
 
 
 def build_tests(reqs, camps, *, p_max=None, confidence=None, max_runs=None, only=None) -> dict:
@@ -193,10 +212,19 @@ def build_tests(reqs, camps, *, p_max=None, confidence=None, max_runs=None, only
         the message says how many), before anything runs.
     """
     out: dict = {c.key: [] for c in camps}
+    short: list = []
+
+    def make(claim, where, scale=1.0):
+        try:
+            return _make(claim, where, p_max, confidence, max_runs, scale)
+        except _TooFew as exc:
+            short.append(exc)
+            return None
+
     groups = members_of(reqs)
     for c in camps:
         for uid in c.members:
-            t = _make(reqs[uid].claim, f"{uid} on {c.key}", p_max, confidence, max_runs)
+            t = make(reqs[uid].claim, f"{uid} on {c.key}")
             out[c.key].append(ClaimTest(uid, c.key, t, (uid,)))
     for parent in reqs:
         pc = parent.claim
@@ -210,8 +238,15 @@ def build_tests(reqs, camps, *, p_max=None, confidence=None, max_runs=None, only
                 if c.name != name or c.members != whole:
                     continue
                 where = f"{parent.uid} (share {share:g} of p_max) on {c.key}"
-                t = _make(pc, where, p_max, confidence, max_runs, scale=share)
+                t = make(pc, where, scale=share)
                 out[c.key].append(ClaimTest(parent.uid, c.key, t, c.members, share))
+    if short:
+        worst = max(short, key=lambda e: e.need)
+        raise FreeswingInputError(
+            f"--max-runs {max_runs}: below the {worst.need} runs a zero-failure PASS of {worst.where} needs "
+            f"(the most of the {len(short)} test{'s' if len(short) > 1 else ''} it is too small for); "
+            f"allowed: --max-runs >= {worst.need}"
+        )
     return out
 
 
