@@ -535,6 +535,14 @@ def run_full(
     for c in camps:
         while nxt[c.key] in got[c.key]:
             nxt[c.key] += 1
+
+    def update_done() -> None:
+        for c in camps:
+            ds = _decide_all(tests[c.key], got[c.key])
+            done[c.key] = all(is_final(d, t.test) for d, t in zip(ds, tests[c.key])) or nxt[c.key] >= target[c.key]
+
+    if resume:
+        update_done()  # a resumed campaign may be decided already
     first = True
     while True:
         items = []
@@ -564,9 +572,7 @@ def run_full(
                 _store(res, got, det)
         if on_results is not None and new:
             on_results(new)
-        for c in camps:
-            ds = _decide_all(tests[c.key], got[c.key])
-            done[c.key] = all(is_final(d, t.test) for d, t in zip(ds, tests[c.key])) or nxt[c.key] >= target[c.key]
+        update_done()
         if progress:
             progress(", ".join(f"{c.key} {len(got[c.key])}" + (" done" if done[c.key] else "") for c in camps))
     if rtamt_check:
