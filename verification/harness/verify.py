@@ -4,6 +4,10 @@
 
     freeswing verify [--quick] [--workers N] [--requirements DIR] [--out DIR] [--strict] [--seed S]
                      [--reqif FILE]
+    freeswing verify --full [--p-max P] [--confidence C] [--max-runs N] [--workers N] [--out DIR]
+
+``--full`` runs the statistical campaign of every requirement's claim instead
+(:mod:`verification.harness.full`); the default campaign stays fixed-sample.
 
 1. load and validate every requirement file (bad input: one line, exit 2, nothing written);
 2. build the FMUs, or reuse them from the content-hash cache (``verification.fmu.build``);
@@ -50,8 +54,23 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
     p.add_argument("--requirements", default=None, help="requirements directory")
-    p.add_argument("--out", default="out/verify", help="report directory (default: out/verify)")
-    p.add_argument("--seed", type=int, default=0, help="campaign seed (default: 0)")
+    p.add_argument("--out", default=None, help="report directory (default: out/verify; with --full: out/verify-full)")
+    p.add_argument("--seed", type=int, default=None, help="campaign seed (default: 0; --full: the claims' own)")
+    p.add_argument(
+        "--full",
+        action="store_true",
+        help="the statistical campaign of every claim ([req.claim]): runs until each test decides",
+    )
+    p.add_argument("--p-max", dest="p_max", type=float, default=None, help="--full: override every claim's p_max")
+    p.add_argument(
+        "--confidence", type=float, default=None, help="--full: override every claim's confidence, 0.5 < C < 1"
+    )
+    p.add_argument(
+        "--max-runs", dest="max_runs", type=int, default=None, help="--full: override every test's n / truncation"
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="--full: continue the interrupted campaign of --out (its partial.jsonl)"
+    )
     p.add_argument("--strict", action="store_true", help="exit 1 when a requirement FAILs")
     p.add_argument(
         "--only", action="append", default=None, metavar="UID", help="verify only this requirement (repeatable)"
@@ -243,21 +262,37 @@ def _summary(reqs, camp, out, wall) -> None:
         title=f"freeswing verify — {len(reqs)} requirements, {camp.n_units} scenarios, {wall:.0f} s",
         title_justify="left",
     )
-    for col in ("uid", "verdict", "runs", "worst robustness", "% bound"):
-        t.add_column(col, justify="right" if col in ("runs", "worst robustness", "% bound") else "left")
+    cols = ("uid", "verdict", "runs", "worst robustness", "% bound", "p bound (95 %)")
+    for col in cols:
+        t.add_column(col, justify="left" if col in ("uid", "verdict") else "right")
     for req in reqs:
         o = camp.outcomes[req.uid]
         c = req.criterion
         rob, pct = fmt_robustness(o.worst.robustness if o.worst else None, c.unit if c else "1", c.bound if c else None)
-        t.add_row(req.uid, f"[{style[o.verdict]}]{o.verdict}[/]", str(len(o.runs)), rob, pct)
+        t.add_row(req.uid, f"[{style[o.verdict]}]{o.verdict}[/]", str(len(o.runs)), rob, pct, _sample_bound(o))
     con = Console()
     con.print(t)
+    con.print(
+        "p bound: the one-sided 95 % Clopper-Pearson upper bound on the violation probability that the "
+        "i.i.d. samples support (fixed sample); a requirement's claim ([req.claim]) is judged by --full"
+    )
     tm = camp.timing
     con.print(
         f"runs {tm.get('runs_s', 0):.0f} s, checks {tm.get('checks_s', 0):.0f} s, "
         f"report {tm.get('report_s', 0):.0f} s; simulated {camp.sim_seconds:.0f} s of closed loop"
     )
     con.print(f"report: {out / 'index.html'}")
+
+
+def _sample_bound(outcome) -> str:
+    """The 95 % upper bound on the violation probability of a requirement's sampled runs ("" if none)."""
+    from .campaign import violation_upper_bound
+
+    sampled = [r for r in outcome.runs if r.kind == "sample"]
+    if not sampled:
+        return ""
+    ub = violation_upper_bound(len(sampled), sum(r.verdict == FAIL for r in sampled))  # as the evidence counts
+    return f"{ub:.2g}" if ub is not None else ""
 
 
 def _command_line(o) -> list:
@@ -269,7 +304,7 @@ def _command_line(o) -> list:
         ("--workers", "workers", None),
         ("--scheduler", "scheduler", None),
         ("--requirements", "requirements", None),
-        ("--out", "out", "out/verify"),
+        ("--out", "out", None),
         ("--seed", "seed", 0),
     ):
         v = getattr(o, attr, default)
@@ -303,6 +338,13 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     workers = getattr(o, "workers", None)
     if workers is not None and workers < 1:
         raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
+    if getattr(o, "full", False):
+        return _full_main(o, runner, checks, (extra_runners or {}).get("fmu"))
+    for flag, attr in (("--p-max", "p_max"), ("--confidence", "confidence"), ("--max-runs", "max_runs")):
+        if getattr(o, attr, None) is not None:
+            raise FreeswingInputError(f"{flag}: allowed only with --full (the statistical campaign)")
+    if getattr(o, "resume", False):
+        raise FreeswingInputError("--resume: allowed only with --full (the statistical campaign)")
     seed = int(getattr(o, "seed", 0) or 0)
     if seed < 0:
         raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
@@ -356,6 +398,107 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
 
         print(f"reqif: {write_reqif(reqif, reqs, camp.outcomes, evidence_dir=out / 'evidence')}")
     failed = any(oc.verdict == FAIL for oc in camp.outcomes.values())
+    return 1 if (failed and getattr(o, "strict", False)) else 0
+
+
+def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
+    """``freeswing verify --full``: the statistical campaigns (:mod:`.full`); bad input exit 2 before any run.
+
+    ``runner`` None: the compiled in-process loop, checked against the FMU co-simulation (built or
+    taken from the cache); a custom ``runner`` (tests) is checked against ``fmu_runner`` if given.
+    """
+    from .full import check_overrides, print_summary, run_full, write_full
+
+    for flag, attr in (("--quick", "quick"), ("--reqif", "reqif")):
+        if getattr(o, attr, None):
+            raise FreeswingInputError(f"{flag}: not with --full (the statistical campaign judges the claims only)")
+    if getattr(o, "seed", None) is not None:
+        raise FreeswingInputError(
+            "--seed: not with --full; a claim's seed is fixed in its file (or derived from the uid)"
+        )
+    p_max, conf, max_runs = getattr(o, "p_max", None), getattr(o, "confidence", None), getattr(o, "max_runs", None)
+    check_overrides(p_max, conf, max_runs)
+    out = Path(getattr(o, "out", None) or "out/verify-full")
+    _check_out(out)
+    req_dir = getattr(o, "requirements", None)
+    reqs = load_requirements(req_dir)
+    only = getattr(o, "only", None)
+    for uid in only or []:
+        if uid not in reqs:
+            raise FreeswingInputError(f"--only {uid}: unknown requirement; allowed: {', '.join(reqs.uids)}")
+    runner_name = "inprocess" if runner is None else "custom"
+    runner = InprocessRunner() if runner is None else runner
+    argv = ["freeswing", "verify", "--full"]
+    for flag, v in (("--p-max", p_max), ("--confidence", conf), ("--max-runs", max_runs)):
+        if v is not None:
+            argv += [flag, f"{v:g}" if isinstance(v, float) else str(v)]
+    for flag, attr in (("--workers", "workers"), ("--requirements", "requirements"), ("--out", "out")):
+        if getattr(o, attr, None) is not None:
+            argv += [flag, str(getattr(o, attr))]
+    for uid in only or []:
+        argv += ["--only", uid]
+
+    def say(line):
+        print(f"freeswing verify --full: {line}", file=sys.stderr, flush=True)
+
+    map_dir = getattr(o, "map", None)
+    if map_dir is not None and not Path(map_dir).is_dir():
+        raise FreeswingInputError(
+            f"--map {map_dir}: not a folder; allowed: the --out folder of `freeswing compare --map` (holding map.json)"
+        )
+    map_dir = out.parent / "compare" if map_dir is None else Path(map_dir)
+    from ..fmu.build import content_hash
+    from .claim_groups import claim_campaigns
+    from .claim_records import PARTIAL, PartialLog, check_resume, load_partial
+    from .full import build_tests, checkpoint_header
+
+    camps = claim_campaigns(reqs, only)
+    if not camps:
+        raise FreeswingInputError("--full: no requirement in scope states a claim ([req.claim])")
+    build_tests(reqs, camps, p_max=p_max, confidence=conf, max_runs=max_runs, only=only)  # bad input: before any write
+    options = {"p_max": p_max, "confidence": conf, "max_runs": max_runs, "only": sorted(only or [])}
+    header = checkpoint_header(reqs, only, options, content_hash())
+    keep = None
+    if getattr(o, "resume", False):
+        if not (out / PARTIAL).is_file():
+            raise FreeswingInputError(
+                f"--resume: no interrupted campaign in {out} (no {PARTIAL}); allowed: without --resume"
+            )
+        old, keep = load_partial(out / PARTIAL)
+        check_resume(old, header)
+        say(f"resuming: {len(keep)} runs of the interrupted campaign kept")
+    if runner_name == "inprocess" and fmu_runner is None:
+        from ..fmu.build import build_fmus
+
+        fmu_runner = CosimRunner(build_fmus(progress=sys.stderr.isatty()).directory)
+    out.mkdir(parents=True, exist_ok=True)
+    log = PartialLog(out / PARTIAL, header, keep)
+    with make_executor(getattr(o, "workers", None), getattr(o, "scheduler", None)) as ex:
+        from .checks import bind_checks
+
+        # a parent's deterministic checks (CTL-ROB-003 on the map, or its flight runs in process)
+        bound = {**bind_checks(map_dir, flight_runs=_flight_runs(map_dir, ex, req_dir, True)), **(checks or {})}
+        res = run_full(
+            reqs,
+            runner,
+            ex,
+            p_max=p_max,
+            confidence=conf,
+            max_runs=max_runs,
+            only=only,
+            progress=say,
+            checks=bound,
+            resume=keep,
+            on_results=log,
+            fmu_runner=fmu_runner,
+        )
+    prov = provenance(None, 0, False, runner_name)
+    prov["mode"] = "full"
+    paths = write_full(out, res, provenance=prov, command=shlex.join(argv), reqs=reqs)
+    log.close()
+    print_summary(res)
+    print(f"claims: {paths['claims']}; runs: {paths['runs']}")
+    failed = any(v["verdict"] == FAIL for v in res.verdicts.values())
     return 1 if (failed and getattr(o, "strict", False)) else 0
 
 
