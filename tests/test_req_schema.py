@@ -283,6 +283,11 @@ def test_all_problems_are_collected_first_one_reported():
         parse_requirements(text, "two.toml")
     assert len(ei.value.problems) == 2
     assert "\n" not in str(ei.value) and "(and 1 more problem)" in str(ei.value)
+    # across a process boundary (a campaign worker) the error stays whole
+    import pickle
+
+    back = pickle.loads(pickle.dumps(ei.value))
+    assert str(back) == str(ei.value) and back.problems == ei.value.problems
 
 
 def test_missing_directory_and_empty_directory(tmp_path, capsys):

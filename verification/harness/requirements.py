@@ -189,6 +189,11 @@ class RequirementsError(FreeswingInputError):
         more = len(self.problems) - 1
         super().__init__(first + (f" (and {more} more problem{'s' if more > 1 else ''})" if more else ""))
 
+    def __reduce__(self):
+        # rebuilt from the problems (a worker process's error reaches the parent whole, not as the
+        # characters of its message)
+        return (type(self), (self.problems,))
+
 
 @dataclass(frozen=True)
 class ScenarioPlan:
