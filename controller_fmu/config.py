@@ -162,7 +162,8 @@ class ControllerConfig:
     observer_base_twist : {"measured", "momentum"}
         The base twist the observer's residual uses: "measured" (the base's sensors) or (default,
         :data:`controller_fmu.flight.OBSERVER_BASE_TWIST`) the one
-        the system's momentum gives with the measured joint rates (no external wrench: the
+        the system's momentum gives with the joint rates the observer uses (``rate_estimate``; no
+        external wrench: the
         momentum latched at the first step; :func:`controller_fmu.kernel._momentum_twist`). The
         joint-rate noise then reaches the residual through the arm's reduced (free-floating)
         inertia instead of its fixed-base rows (docs/design.md §13.10).

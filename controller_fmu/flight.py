@@ -74,7 +74,8 @@ RATE_SERVO_RESERVE = 0.05
 #: the base twist the observer's residual uses: the momentum's, from the measured joint rates
 #: (docs/design.md §13.10): the joint rates' noise reaches the residual through the arm's reduced
 #: inertia instead of its fixed-base rows (on CTL-OBS-002's tuning points the raw residual's worst
-#: error on joints 1-3 fell from 403 to 35 N.m), and the base's rate sensing not at all
+#: error on joints 1-3 fell from 403 to 35 N.m); the base's rate sensing enters only through c(q, nu) and the
+#: momentum latched at the first step
 OBSERVER_BASE_TWIST = "momentum"
 #: the parameters that switch the flight features off (the paper's step reference, no joint-rate
 #: limit, the observer's residual applied as it is on the measured base twist, the measured angles);

@@ -27,7 +27,8 @@ Data layout (all arrays owned by the controller; built once in its constructor; 
   filter coefficient ``F_BA`` (``exp(-2 pi f_a h)``, 0 = off), ``F_KOJ`` (1: per-row observer gains
   in ``fp[N_F + n_a : N_F + n_a + nv]``, after tau_max; ``F_KO`` then holds their largest), the
   rate estimate ``F_RATE`` (0 measured, 1 filtered) and its coefficient ``F_BR``
-  (``exp(-2 pi f_r h)``).
+  (``exp(-2 pi f_r h)``), and ``F_MOMB`` (1: the observer on the momentum's base twist,
+  :func:`_momentum_twist`).
 * ``float_params`` also hold the reference profile (``F_PROF``: ``PROFILE_STEP`` or
   ``PROFILE_RATE_LIMITED``), the joint-rate limit ``F_WLIM`` (rad/s, 0 = off), the path's rate
   margin ``F_VMARG`` and acceleration time ``F_TACC`` (s), and ``F_SIGF`` (sigma_feasible).
@@ -37,7 +38,9 @@ Data layout (all arrays owned by the controller; built once in its constructor; 
   then the momentum observer's memory (``obs_offset``): r, nu, c and tau_app of the last step
   (nv each; tau_app zero at the base and the passive joints), then its M (nv*nv, row-major),
   then the applied estimate's filtered residual r_2 and applied estimate r_a (nv each,
-  :func:`shape_offset`), then the filtered joint rates (n, :func:`rate_offset`).
+  :func:`shape_offset`), then the filtered joint rates (n, :func:`rate_offset`), the angle
+  fusion's fused angles and last rates (2 n, :func:`angle_offset`) and the momentum latched at the
+  first step (6, :func:`momentum_offset`).
 
 Rate-limited task-1 path (``F_PROF = PROFILE_RATE_LIMITED``): ``y_d = y_0 + p(t - t_p) d`` with
 ``d = target - y_0`` and the scalar path ``p`` of :func:`cruise_path` (0 to 1, cycloidal
@@ -93,7 +96,7 @@ from ._vendor import mjcapi as _mjcapi
 from ._vendor.jitcache import drop_stale_cache
 from ._vendor.mjcapi import I_COMPOS, I_COMVEL, I_CRB, I_FULLM, I_KINEMATICS, I_RNE, call_full_m, call_md, call_rne
 from .attitude import attitude_scalars
-from .kernel_flight import _applied_update, cruise_path, rate_filter
+from .kernel_flight import _applied_update, _rotate, cruise_path, rate_filter
 from .layout import *  # noqa: F403  (the layout's names, re-exported through __all__)
 from .layout import (
     C_ALPHA,
@@ -454,25 +457,6 @@ def damped_pinv_step(A, b, cmd, z, sigma_0, lam2_max):
 
 
 @njit(cache=True)
-def _rotate(q, v, inverse):
-    """``R(q) v`` (``R(q)^T v`` with ``inverse``), q (4,) scalar first (normalised here), v (3,)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    s = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w * s, x * s, y * s, z * s
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)
-    R[1, 0], R[1, 1], R[1, 2] = 2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
-    R[2, 0], R[2, 1], R[2, 2] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
-    out = np.empty(3)
-    for i in range(3):
-        acc = 0.0
-        for j in range(3):
-            acc += (R[j, i] if inverse else R[i, j]) * v[j]
-        out[i] = acc
-    return out
-
-
-@njit(cache=True)
 def _momentum_twist(first, advance, Mc, meas, st, o_h, nu, nv):
     """Replace the base part of ``nu`` (nv: the measured twist, MuJoCo order: the base's linear
     velocity in the world frame, its angular velocity in the base frame, the joint rates) by the
@@ -485,7 +469,8 @@ def _momentum_twist(first, advance, Mc, meas, st, o_h, nu, nv):
     attitude; the base origin's motion (``r_b x P``) is neglected, exact when the system starts at
     rest (P = 0). The joint-rate noise then reaches the residual's joint rows through the reduced
     inertia ``M_jj - M_jb M_bb^-1 M_bj`` (the arm's effective inertia, the free-floating dynamics)
-    instead of the fixed-base rows ``M_jj``, and the base's rate sensing not at all."""
+    instead of the fixed-base rows ``M_jj``; the base's sensors enter only through the latch's
+    first sample (and the nominal c, computed from the measured twist)."""
     pb = np.empty(6)
     for b in range(6):
         acc = 0.0

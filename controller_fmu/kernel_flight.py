@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from . import layout as _layout
@@ -133,3 +134,22 @@ def rate_filter(first, advance, meas, qpos, qvel, ip, fp, st):
                 st[oq + n + i] = r
             meas[4 + i] = y
             qpos[7 + i] = y
+
+
+@njit(cache=True)
+def _rotate(q, v, inverse):
+    """``R(q) v`` (``R(q)^T v`` with ``inverse``), q (4,) scalar first (normalised here), v (3,)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    s = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w * s, x * s, y * s, z * s
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+    out = np.empty(3)
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            acc += (R[j, i] if inverse else R[i, j]) * v[j]
+        out[i] = acc
+    return out

@@ -370,14 +370,14 @@ def mark_rest(work, qd):
 @njit(cache=True)
 def advance(fa, m, d, k0, k1, hs, work, jp, drive, qpos, qd, qfrc, qvel, cols, rhs, kinematics):
     """Internal steps ``k0 .. k1 - 1``: :func:`joint_torque` then MuJoCo's ``mj_step`` (RK4) on
-        the raw ``mjModel*``/``mjData*`` addresses ``m``, ``d``, then (``drive[D_DISS]``) the mass matrix
-        at the new state (``mj_kinematics``, ``mj_comPos``, ``mj_crb``, ``mj_factorM``), its inverse's
-        columns ``cols = M^-1 rhs`` (``mj_solveM``; ``cols``, ``rhs`` (n, nv), ``rhs`` the unit vectors of
-        the arm's DOFs) and :func:`dissipate`; with ``kinematics`` then the position/velocity pipeline the outputs read
-        (``mj_kinematics``, ``mj_comPos``: position-only, so after a dissipation step the ones it computed
-    at the same qpos are kept; ``mj_comVel``, ``mj_subtreeVel``). ``fa``: the function
-        addresses of :data:`plant._vendor.mjcapi.ADDRESSES`. Returns False if the velocities ``qvel``
-        became non-finite."""
+    the raw ``mjModel*``/``mjData*`` addresses ``m``, ``d``, then (``drive[D_DISS]``) the mass matrix
+    at the new state (``mj_kinematics``, ``mj_comPos``, ``mj_crb``, ``mj_factorM``), its inverse's
+    columns ``cols = M^-1 rhs`` (``mj_solveM``; ``cols``, ``rhs`` (n, nv), ``rhs`` the unit vectors of
+    the arm's DOFs) and :func:`dissipate`; with ``kinematics`` then the position/velocity pipeline
+    the outputs read (``mj_kinematics``, ``mj_comPos``: position-only, so after a dissipation step
+    the ones it computed at the same qpos are kept; ``mj_comVel``, ``mj_subtreeVel``). ``fa``: the
+    function addresses of :data:`plant._vendor.mjcapi.ADDRESSES`. Returns False if the velocities
+    ``qvel`` became non-finite."""
     diss = drive[D_DISS] != 0.0
     n = qd.size
     for k in range(k0, k1):

@@ -409,10 +409,22 @@ def test_momentum_twist_is_the_base_twist_of_the_free_floating_arm():
     assert np.array_equal(nu[6:], d.qvel[6:])
 
 
+def test_the_kernels_momentum_offset_is_the_layouts():
+    """control_law computes the momentum memory's offset inline (numba): it must be the layout's."""
+    import inspect
+
+    for nv, m, na in ((13, 2, 5), (12, 4, 4), (16, 1, 9)):
+        n = nv - 6
+        assert K.momentum_offset(nv, m, na) == K.obs_offset(m, na) + 6 * nv + nv * nv + 3 * n
+        assert K.state_size(nv, m, na) == K.momentum_offset(nv, m, na) + 6
+    assert "o_r + 6 * nv + nv * nv + 3 * n" in inspect.getsource(K.control_law)
+
+
 def test_momentum_twist_cuts_the_residuals_rate_noise_at_the_nominal_profile():
     """Through the "nominal" sensors (14-bit resolver behind N = 1000, 100 Hz filter, 2 ms) the
-    residual's error on the active joints 1-3 falls by about ten times with the momentum's base twist
-    (the reduced inertia's rows against the fixed-base rows: 628-958 against 13701-22972 kg.m^2)."""
+    residual's error std on the active joints 1-3 falls by more than five times (measured 16-18) with the
+    momentum's base twist (the reduced inertia's rows against the fixed-base rows: 628-958 against
+    13701-22972 kg.m^2)."""
     from verification.cosim.inprocess import run_inprocess
     from verification.scenario import scenario_from_dict
 

@@ -62,7 +62,7 @@ def test_sigma_min_along_the_path_is_reported_and_bounds_the_set():
 def test_task_2_is_judged_against_its_move_time():
     ok = task_feasibility(_sc((5,), task=2))
     assert ok.ok and ok.deadline_s == pytest.approx(20.0)
-    # the quintic's peak rate 1.875 d / T: a 2 s move needs the ratio x 1.875 x 20 deg / limit
+    # the quintic's peak rate 1.875 d / T: a 1 s move needs the ratio x 1.875 x 20 deg / limit, over 1 s
     short = task_feasibility(_sc((5,), task=2, params={"move_time": 1.0}))
     assert short.needed_s == pytest.approx(1.875 * max(short.rate_ratio) * math.radians(20.0) / 0.0698)
     assert short.needed_s > 1.0 and not short.ok and "move_time" in short.problems()[0]

@@ -75,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="--map: every cell in the flight configuration (the controller's defaults at the cell's eta and "
         'observer gain) on the flight arm with the plant at the "nominal" hardware profile, instead of the '
-        "paper's laws on the paper's arm",
+        "paper's laws on the paper's arm (default --out out/compare-flight)",
     )
     c.add_argument("--workers", type=int, default=None, help="--map: worker processes (default: 2)")
     c.add_argument("--scheduler", default=None, help="--map: Dask scheduler address tcp://HOST:PORT")

@@ -80,6 +80,7 @@ def _plan_key(plan) -> tuple:
         repr(sorted((k, sorted(v.items())) for k, v in plan.task_params.items())),
         plan.controllers,
         plan.duration_s,
+        repr(sorted(plan.nominal.items())),  # the campaign runs the shared nominal point once
     )
 
 
@@ -133,7 +134,7 @@ def check_claim_groups(reqs) -> list:
                         r.file,
                         r.uid,
                         "scenarios",
-                        f"differ from {first.uid}'s (base, params, task_params, controllers, duration_s) in "
+                        f"differ from {first.uid}'s (base, params, task_params, controllers, duration_s, nominal) in "
                         f"campaign {name!r}: the runs of one campaign are one scenario per sample",
                     )
                 )

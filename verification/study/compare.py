@@ -478,11 +478,11 @@ def map_cli_main(args) -> int:
     workers = getattr(args, "workers", None)
     if workers is not None and workers < 1:
         raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
-    out = prepare_out(getattr(args, "out", None) or "out/compare")
+    flight = bool(getattr(args, "flight", False))
+    out = prepare_out(getattr(args, "out", None) or ("out/compare-flight" if flight else "out/compare"))
     n = len(grid.cells())
     w = workers or min(2, os.cpu_count() or 1)
     quick = bool(getattr(args, "quick", False))
-    flight = bool(getattr(args, "flight", False))
     how = " (quick)" if quick else ""
     how += ", flight configuration" if flight else ""
     print(f"freeswing compare --map: {n} cells{how} on {w} workers -> {out}", flush=True)
