@@ -328,12 +328,23 @@ def test_budget_follows_the_environment(monkeypatch):
 
 
 @pytest.mark.req("CTL-OBS-002")
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="CTL-OBS-002 FAILs at its pinned counterexample (the bias corner, task 2): a friction stick onset "
+    "on joint 4 at 0.49 s puts tau_dist 100 N.m away within two steps and the estimate 90 N.m off "
+    "(docs/design.md §13.10). Strict: if this starts to pass, the finding needs revisiting",
+)
 @settings(max_examples=budget(1))
 @given(point=envelope("CTL-OBS-002"), pair=pairs("CTL-OBS-002"))
 @example(point={}, pair=(1, "AFTSMC"))  # CTL-OBS-002: the nominal point is the corner (a = 0.28, 1 Hz)
+# CTL-OBS-002: the pinned counterexample of requirements/control.toml (the bias corner, task 2)
+@example(
+    point={"dist_accel_radps2": 0.28, "dist_bias_accel_radps2": 0.28, "dist_frequency_Hz": 1.0, "dist_phase_rad": 0.0},
+    pair=(2, "AFTSMC"),
+)
 def test_property_estimate_through_the_flight_sensors(cosim, point, pair):
-    """Over the first 3 s the residual on the momentum's base twist meets the bound (on the measured
-    twist it was 300-430 N.m off); the full horizon's verdict is the requirement's (the friction's stick
-    onsets in task 2 leave it 38 N.m short on the tuning set: docs/design.md §13.10)."""
+    """Over its first 3 s: the residual on the momentum's base twist meets the bound at the nominal
+    corner (on the measured twist it was 300-430 N.m off), not at the pinned counterexample."""
     horizon = 3.0
     check(shortened("CTL-OBS-002", horizon, T=horizon), point, pair, cosim)
