@@ -274,7 +274,8 @@ def _summary(reqs, camp, out, wall) -> None:
     con.print(t)
     con.print(
         "p bound: the one-sided 95 % Clopper-Pearson upper bound on the violation probability that the "
-        "i.i.d. samples support (fixed sample); a requirement's claim ([req.claim]) is judged by --full"
+        "i.i.d. samples support (fixed sample); a requirement's claim (its req.claim table) is judged by --full",
+        markup=False,
     )
     tm = camp.timing
     con.print(
