@@ -345,6 +345,6 @@ def test_budget_follows_the_environment(monkeypatch):
 )
 def test_property_estimate_through_the_flight_sensors(cosim, point, pair):
     """Over its first 3 s: the residual on the momentum's base twist meets the bound at the nominal
-    corner (on the measured twist it was 300-430 N.m off), not at the pinned counterexample."""
+    corner (the measured twist's residual is 300-430 N.m off there), not at the pinned counterexample."""
     horizon = 3.0
     check(shortened("CTL-OBS-002", horizon, T=horizon), point, pair, cosim)
