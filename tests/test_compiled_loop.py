@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from fmu_fixtures import built
 
 from controller_fmu.flight import PAPER_LAW
 from plant import FreeFloatingPlant, PlantConfig
@@ -194,22 +195,24 @@ print(json.dumps(out))
 """
 
 
-def test_a_fresh_process_loads_the_fmu_kernels_from_numba_cache(tmp_path):
-    """The packages as the FMUs carry them (staged copies whose numba cache the build writes with
-    ``warm_up``): a fresh process that warms up and takes the adapters' per-step kernel calls loads
-    every kernel from the cache and compiles none."""
+def test_a_fresh_process_loads_the_fmu_kernels_from_numba_cache(tmp_path, built):
+    """The packages as the FMUs carry them (extracted from the built FMUs, with the numba cache the
+    build wrote with ``warm_up``; extraction gives every file a new time, as a host's does): a fresh
+    process that warms up and takes the adapters' per-step kernel calls loads every kernel from the
+    cache and compiles none."""
     import json
-    import shutil
     import subprocess
     import sys
-    from pathlib import Path
+    import zipfile
 
-    from verification.fmu.build import _ship_jit_cache
-
-    root = Path(__file__).resolve().parents[1]
-    for pkg in ("plant", "controller_fmu"):
-        shutil.copytree(root / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
-        _ship_jit_cache(tmp_path, pkg)  # the build's step: the FMU ships this cache
+    for fmu, pkg in ((built.plant, "plant"), (built.controller, "controller_fmu")):
+        with zipfile.ZipFile(fmu) as z:
+            members = [n for n in z.namelist() if n.startswith(f"resources/{pkg}/")]
+            assert any(n.endswith(".nbi") for n in members), f"{fmu} ships no numba cache"
+            for n in members:
+                target = tmp_path / n[len("resources/") :]
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_bytes(z.read(n))
     runs = [
         json.loads(
             subprocess.run(

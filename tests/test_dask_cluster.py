@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 from pathlib import Path
 
 import pytest
@@ -27,6 +28,8 @@ from verification.harness.requirements import load_requirements, parse_requireme
 from verification.harness.runners import CosimRunner  # noqa: E402
 
 pytestmark = pytest.mark.cluster
+#: FREESWING_FULL=1: the map cells of both disturbance shapes (else one)
+FULL = os.environ.get("FREESWING_FULL") == "1"
 
 
 @pytest.fixture(scope="module")
@@ -275,9 +278,10 @@ def _map_cells(doc):
 
 
 def test_map_on_the_cluster_is_the_serial_map(cluster, tmp_path):
-    """Two real cells (task 2, TSMC eta = 1, 2 Hz, both shapes: alpha* 9.01 and 15.9 on the full map)
-    bisected on the Dask workers give the serial bisection's cells, runs and brackets exactly; the
-    workers write the shared cache, and a second run on the cluster takes everything from it."""
+    """A real cell (task 2, TSMC eta = 1, 2 Hz, the shoulder shape: alpha* 15.9 on the full map; both
+    shapes with FREESWING_FULL=1) bisected on the Dask workers gives the serial bisection's cell, runs
+    and bracket exactly; the workers write the shared cache, and a second run on the cluster takes
+    everything from it."""
     from verification.study import robustness_map as M
 
     cl, _ = cluster
@@ -285,7 +289,7 @@ def test_map_on_the_cluster_is_the_serial_map(cluster, tmp_path):
         controllers=("t2-tsmc-1.0",),
         observer_gains=(0.0,),
         frequencies=(2.0,),
-        shapes=("equal", "shoulder"),
+        shapes=("equal", "shoulder") if FULL else ("shoulder",),
         bases=("free-flyer",),
     )
     serial = M.run_map(tmp_path / "serial", grid, executor=SerialExecutor())

@@ -541,8 +541,19 @@ def _ship_jit_cache(stage: Path, package: str) -> None:
     machine then loads the kernel (~0.1 s) instead of compiling it (~8 s). Runs in a fresh
     interpreter so that nothing but the staged package can be imported under that name.
     (:func:`_assemble` adds the ``*.nbi``/``*.nbc`` files and the ``*.deps.nbd`` record of
-    ``_vendor/jitcache.py`` to the archive.)"""
+    ``_vendor/jitcache.py`` to the archive.) The compiled files are kept in :func:`_jit_store`; a
+    later staging of the same sources copies them instead of compiling."""
     if not (stage / package / "kernel.py").is_file():
+        return
+    # the compiled kernels depend on the package's Python sources only (not on an arm build's model
+    # files): a cache compiled for the same sources, numba, Python and CPU is copied, not recompiled
+    store = _jit_store(stage / package)
+    pkg = stage / package
+    if store.is_dir():
+        for f in store.rglob("*"):
+            if f.is_file():
+                (pkg / f.relative_to(store)).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(f, pkg / f.relative_to(store))
         return
     code = (
         "import sys; sys.path.insert(0, sys.argv[1]); import importlib; "
@@ -550,3 +561,30 @@ def _ship_jit_cache(stage: Path, package: str) -> None:
         "assert k.__file__.startswith(sys.argv[1]), k.__file__; k.warm_up()"
     )
     subprocess.run([sys.executable, "-c", code, str(stage), package], check=True)
+    tmp = store.with_name(store.name + f".tmp{os.getpid()}")
+    for f in pkg.rglob("*"):
+        if f.is_file() and f.name.endswith(_JIT_SUFFIXES):
+            (tmp / f.relative_to(pkg)).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(f, tmp / f.relative_to(pkg))
+    try:
+        tmp.rename(store)  # atomic: a concurrent build that got there first wins
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+#: the files of numba's cache and its dependency record (:mod:`fmu_common.jitcache`)
+_JIT_SUFFIXES = (".nbi", ".nbc", ".deps.nbd")
+
+
+def _jit_store(pkg: Path) -> Path:
+    """The folder under :func:`cache_root` that holds the compiled cache of a staged package: keyed
+    by its ``*.py`` files (paths and bytes), numba's and Python's versions and the CPU."""
+    import numba
+    from llvmlite import binding
+
+    h = hashlib.sha256()
+    for f in sorted(pkg.rglob("*.py")):
+        h.update(f.relative_to(pkg).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    cpu = f"{binding.get_host_cpu_name()} {binding.get_host_cpu_features().flatten()}"
+    h.update(f"{numba.__version__} {sys.version} {cpu}".encode())
+    return cache_root() / "jit" / f"{pkg.name}-{h.hexdigest()[:20]}"
