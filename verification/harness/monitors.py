@@ -722,26 +722,33 @@ def evaluate_arrays(
     worst = int(np.argmin(per))
     r, tr = min(per), min(twin)
     out = MonitorResult(PASS, r, per, worst, twin_robustness=tr, **base)
+    judge(out, crit, root_kind, settle, margin, viol, status, duration)
+    scale = max(1.0, abs(r) if math.isfinite(r) else 1.0)
+    if not (r == tr or abs(r - tr) <= _TWIN_RTOL * scale):  # before every other rule
+        out.verdict, out.reason = INCONCLUSIVE, f"rtamt ({r:.12g}) and the numpy twin ({tr:.12g}) disagree"
+    return out
+
+
+def judge(out: MonitorResult, crit: Criterion, root_kind, settle, margin, viol, status: str, duration: float):
+    """The timing fields and the verdict rules of a result whose ``robustness`` is set (the rtamt
+    monitor's and the numpy twin's alike): INCONCLUSIVE for a run that did not complete, a trace
+    shorter than the horizon or a robustness within the tolerance; FAIL below 0 (or NaN); else the
+    PASS it holds. ``settle``, ``margin``, ``viol``: per ``[*]`` index, from :func:`_timing`."""
+    r = math.nan if out.robustness is None else float(out.robustness)
     out.timing = {"TimedEventually": "deadline", "Always": "invariant", "TimedAlways": "invariant"}.get(root_kind, "")
     if root_kind == "TimedEventually" and all(s is not None for s in settle):
-        out.settle_time_s = max(settle)
-        out.time_margin_s = min(margin)
+        out.settle_time_s, out.time_margin_s = max(settle), min(margin)
     fvs = [v for v in viol if v is not None]
     out.first_violation_s = min(fvs) if fvs else None
-    scale = max(1.0, abs(r) if math.isfinite(r) else 1.0)
-    if not (r == tr or abs(r - tr) <= _TWIN_RTOL * scale):
-        out.verdict, out.reason = INCONCLUSIVE, f"rtamt ({r:.12g}) and the numpy twin ({tr:.12g}) disagree"
-    elif status != "ok":
+    if status != "ok":
         out.verdict, out.reason = INCONCLUSIVE, f"run did not complete: {status}"
     elif duration + 1e-9 < crit.horizon_min_s:
-        out.verdict, out.reason = (
-            INCONCLUSIVE,
-            (f"vacuous: trace of {duration:g} s is shorter than the horizon {crit.horizon_min_s:g} s"),
-        )
-    elif abs(r) <= crit.tolerance:
+        out.verdict = INCONCLUSIVE
+        out.reason = f"vacuous: trace of {duration:g} s is shorter than the horizon {crit.horizon_min_s:g} s"
+    elif not math.isnan(r) and abs(r) <= crit.tolerance:
         out.verdict = INCONCLUSIVE
         out.reason = f"robustness {r:.3g} within the numerical tolerance {crit.tolerance:.3g}"
-    elif r < 0:
+    elif not r >= 0:
         out.verdict = FAIL
     return out
 

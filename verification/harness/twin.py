@@ -9,13 +9,12 @@ twin is tested against rtamt operator by operator (tests/test_monitor_twin.py).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from ..trace import Trace
-from .monitors import FAIL, INCONCLUSIVE, PASS, Criterion, MonitorResult, _stride, _timing, numpy_robustness
+from .monitors import INCONCLUSIVE, PASS, Criterion, MonitorResult, _stride, _timing, judge, numpy_robustness
 from .monitors import parse_formula as _parse
 from .signals import compute_signal
 
@@ -87,21 +86,5 @@ def twin_evaluate(crit: Criterion, trace: Trace) -> MonitorResult:
     worst = int(np.argmin(per))
     r = min(per)
     out = MonitorResult(PASS, r, per, worst, twin_robustness=r, **base)
-    kind = type(root).__name__
-    out.timing = {"TimedEventually": "deadline", "Always": "invariant", "TimedAlways": "invariant"}.get(kind, "")
-    if kind == "TimedEventually" and all(s is not None for s in settle):
-        out.settle_time_s, out.time_margin_s = max(settle), min(margin)
-    fvs = [v for v in viol if v is not None]
-    out.first_violation_s = min(fvs) if fvs else None
     duration = float(trace.t[-1] - trace.t[0])
-    if status != "ok":
-        out.verdict, out.reason = INCONCLUSIVE, f"run did not complete: {status}"
-    elif duration + 1e-9 < crit.horizon_min_s:
-        out.verdict = INCONCLUSIVE
-        out.reason = f"vacuous: trace of {duration:g} s is shorter than the horizon {crit.horizon_min_s:g} s"
-    elif not math.isnan(r) and abs(r) <= crit.tolerance:
-        out.verdict = INCONCLUSIVE
-        out.reason = f"robustness {r:.3g} within the numerical tolerance {crit.tolerance:.3g}"
-    elif not r >= 0:
-        out.verdict = FAIL
-    return out
+    return judge(out, crit, type(root).__name__, settle, margin, viol, status, duration)

@@ -361,12 +361,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
         raise FreeswingInputError(
             f"--map {map_dir}: not a folder; allowed: the --out folder of `freeswing compare --map` (holding map.json)"
         )
-    req_dir = getattr(o, "requirements", None)
-    reqs = load_requirements(req_dir)
-    only = getattr(o, "only", None)
-    for uid in only or []:
-        if uid not in reqs:
-            raise FreeswingInputError(f"--only {uid}: unknown requirement; allowed: {', '.join(reqs.uids)}")
+    req_dir, reqs, only = _selected_requirements(o)
     fmu_dir, runner_name = None, "custom"
     if runner is None:
         from ..fmu.build import build_fmus
@@ -402,6 +397,18 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     return 1 if (failed and getattr(o, "strict", False)) else 0
 
 
+def _selected_requirements(o) -> tuple:
+    """``(requirements dir, RequirementSet, --only uids)`` of the options; an unknown ``--only`` uid
+    is bad input."""
+    req_dir = getattr(o, "requirements", None)
+    reqs = load_requirements(req_dir)
+    only = getattr(o, "only", None)
+    for uid in only or []:
+        if uid not in reqs:
+            raise FreeswingInputError(f"--only {uid}: unknown requirement; allowed: {', '.join(reqs.uids)}")
+    return req_dir, reqs, only
+
+
 def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
     """``freeswing verify --full``: the statistical campaigns (:mod:`.full`); bad input exit 2 before any run.
 
@@ -421,12 +428,7 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
     check_overrides(p_max, conf, max_runs)
     out = Path(getattr(o, "out", None) or "out/verify-full")
     _check_out(out)
-    req_dir = getattr(o, "requirements", None)
-    reqs = load_requirements(req_dir)
-    only = getattr(o, "only", None)
-    for uid in only or []:
-        if uid not in reqs:
-            raise FreeswingInputError(f"--only {uid}: unknown requirement; allowed: {', '.join(reqs.uids)}")
+    req_dir, reqs, only = _selected_requirements(o)
     runner_name = "inprocess" if runner is None else "custom"
     runner = InprocessRunner() if runner is None else runner
     argv = ["freeswing", "verify", "--full"]
