@@ -471,15 +471,15 @@ def _momentum_twist(first, advance, Mc, meas, st, o_h, nu, nv):
     inertia ``M_jj - M_jb M_bb^-1 M_bj`` (the arm's effective inertia, the free-floating dynamics)
     instead of the fixed-base rows ``M_jj``; the base's sensors enter only through the latch's
     first sample (and the nominal c, computed from the measured twist)."""
-    pb = np.empty(6)
-    for b in range(6):
-        acc = 0.0
-        for j in range(nv):
-            acc += Mc[b * nv + j] * nu[j]
-        pb[b] = acc
     q = meas[0:4]
     if first:
-        if advance:
+        if advance:  # latch the momentum p_b = M_b: nu of the measured twist
+            pb = np.empty(6)
+            for b in range(6):
+                acc = 0.0
+                for j in range(nv):
+                    acc += Mc[b * nv + j] * nu[j]
+                pb[b] = acc
             for i in range(3):
                 st[o_h + i] = pb[i]
             st[o_h + 3 : o_h + 6] = _rotate(q, pb[3:6], False)
@@ -742,8 +742,9 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
     o_r = S_HDR + 2 * m + 2 * na
     o_app = o_r  # the applied estimate: r itself, or r_a when it is shaped
     if ko > 0.0:
-        nu_m = meas[4 + n : 4 + n + nv].copy()
+        nu_m = meas[4 + n : 4 + n + nv]  # a view: the observer only reads it
         if fp[F_MOMB] > 0.0:  # the base twist from the momentum, not from the base's sensors
+            nu_m = nu_m.copy()
             _momentum_twist(first, advance, Mc, meas, st, o_r + 6 * nv + nv * nv + 3 * n, nu_m, nv)
         _observer_update(first, advance, fp, na, Mc, nu_m, st, o_r, nv, n)
         if fp[F_BA] > 0.0 or fp[F_RLIM] > 0.0:
