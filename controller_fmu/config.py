@@ -17,6 +17,7 @@ from .errors import ControllerError
 from .flight import (
     ANGLE_FILTER_HZ,
     ESTIMATE_RATE_LIMIT,
+    ESTIMATE_STARTUP_RATE_LIMIT,
     FLIGHT_ARMATURE_KGM2,
     JOINT_RATE_LIMIT,
     OBSERVER_BASE_TWIST,
@@ -155,6 +156,11 @@ class ControllerConfig:
         subtracted at the active joints follows the observer's residual r through
         ``|r_a,k - r_a,(k-1)| <= R h``, starting at 0 (the soft start); ``tau_dist_hat`` stays r.
         ``R = 8 beta HF_max / W`` (beta = 1/2; docs/design.md §13.4).
+    observer_startup_rate_limit : float
+        Rate limit R_0 of the applied estimate's start-up, N.m/s per joint (>= 0; 0 = R from the
+        first step; default :data:`controller_fmu.flight.ESTIMATE_STARTUP_RATE_LIMIT`): a joint's
+        applied estimate slews at R_0 until it first reaches the residual, then at R
+        (docs/design.md §13.12).
     observer_filter_hz : float
         Corner of a first-order filter on r before the rate limit, Hz (> 0; 0 or inf = off, default),
         sampled exactly (pole ``exp(-2 pi f h)``): with the observer's own lag a second-order
@@ -252,6 +258,7 @@ class ControllerConfig:
     lqr_r: float = 1.0
     observer_gain: object = FLIGHT_GAIN
     observer_rate_limit: float = ESTIMATE_RATE_LIMIT
+    observer_startup_rate_limit: float = ESTIMATE_STARTUP_RATE_LIMIT
     observer_filter_hz: float = math.inf
     observer_base_twist: str = OBSERVER_BASE_TWIST
     rate_estimate: str = "measured"
@@ -356,10 +363,11 @@ class ControllerConfig:
             put("observer_gain", tuple(check_gain(x, self.control_step) for x in flat))
         else:
             put("observer_gain", check_gain(og, self.control_step))
-        v = self.observer_rate_limit
-        if not _is_num(v) or not math.isfinite(v) or v < 0:
-            raise ControllerError(f"observer_rate_limit must be a finite number >= 0 N.m/s (0 = off; got {v!r})")
-        put("observer_rate_limit", float(v))
+        for name, off in (("observer_rate_limit", "off"), ("observer_startup_rate_limit", "observer_rate_limit")):
+            v = getattr(self, name)
+            if not _is_num(v) or not math.isfinite(v) or v < 0:
+                raise ControllerError(f"{name} must be a finite number >= 0 N.m/s (0 = {off}; got {v!r})")
+            put(name, float(v))
         for name in ("observer_filter_hz", "rate_filter_hz", "angle_filter_hz"):
             v = getattr(self, name)
             off_ok = name == "observer_filter_hz"  # 0 or inf: off (0 as the FMU and JSON spell it)

@@ -378,6 +378,7 @@ class SwingFailureController:
             float_params[K.F_KOJ] = 1.0
             float_params[K.N_F + n_a :] = self._ko_rows
         float_params[K.F_RLIM] = cfg.observer_rate_limit
+        float_params[K.F_RLIM0] = cfg.observer_startup_rate_limit
         float_params[K.F_BA] = filter_coefficient(cfg.observer_filter_hz, self._dt)
         float_params[K.F_MOMB] = BASE_TWISTS.index(cfg.observer_base_twist)
         float_params[K.F_RATE] = RATE_ESTIMATES.index(cfg.rate_estimate)

@@ -100,13 +100,31 @@ class RateFilter:
 
 class AppliedEstimate:
     """The applied estimate r_a (nv,) from the residual r: filter of corner ``filter_hz`` (inf =
-    none), then rate limit ``rate_limit`` N.m/s per component (0 = none), both starting at 0."""
+    none), then rate limit ``rate_limit`` N.m/s per component (0 = none), both starting at 0.
 
-    def __init__(self, nv: int, h: float, rate_limit: float = 0.0, filter_hz: float = math.inf):
+    With ``startup_rate_limit`` R_0 > 0 (N.m/s) a component slews at R_0 through its start-up ramp:
+    from its first clipped slew to the step that closes the gap, or for ``3 / observer_gain`` s
+    (1/s) if no slew is clipped in that time (the kernel's phases,
+    :func:`controller_fmu.kernel_flight._applied_update`)."""
+
+    def __init__(
+        self,
+        nv: int,
+        h: float,
+        rate_limit: float = 0.0,
+        filter_hz: float = math.inf,
+        startup_rate_limit: float = 0.0,
+        observer_gain: float = 0.0,
+    ):
         self.b = filter_coefficient(filter_hz, h)
         self.step = rate_limit * h
+        self.step0 = startup_rate_limit * h
+        self.arm_steps = 3.0 / observer_gain / h if observer_gain > 0.0 else 0.0
         self.r2 = np.zeros(nv)
         self.ra = np.zeros(nv)
+        self.ramping = np.zeros(nv, dtype=bool)  # a start-up slew has been clipped
+        self.done = np.zeros(nv, dtype=bool)  # the start-up is over
+        self.k = 0  # steps so far
 
     def update(self, r) -> np.ndarray:
         """r_a after the residual ``r`` (nv,) of this step (a copy)."""
@@ -114,5 +132,16 @@ class AppliedEstimate:
         if self.b > 0.0:
             self.r2 = self.b * self.r2 + (1.0 - self.b) * x
             x = self.r2
-        self.ra = self.ra + np.clip(x - self.ra, -self.step, self.step) if self.step > 0.0 else x.copy()
+        if self.step <= 0.0:
+            self.ra = x.copy()
+            return self.ra.copy()
+        rising = ~self.done if self.step0 > 0.0 else np.zeros_like(self.done)
+        lim = np.where(rising, self.step0, self.step)
+        gap = x - self.ra
+        clipped = np.abs(gap) > lim
+        self.ra = self.ra + np.clip(gap, -lim, lim)
+        self.k += 1
+        ends = rising & ~clipped & (self.ramping | (self.k >= self.arm_steps))
+        self.ramping |= rising & clipped
+        self.done |= ends
         return self.ra.copy()

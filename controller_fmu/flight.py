@@ -23,6 +23,8 @@ __all__ = [
     "TORQUE_RATING_NM",
     "ESTIMATE_RATE_LIMIT",
     "estimate_rate_limit",
+    "ESTIMATE_STARTUP_RATE_LIMIT",
+    "estimate_startup_rate_limit",
     "arm_controller_defaults",
     "PATH_ACCEL_S",
     "ANGLE_FILTER_HZ",
@@ -60,6 +62,22 @@ def estimate_rate_limit(rating: float) -> float:
 ESTIMATE_RATE_LIMIT = estimate_rate_limit(TORQUE_RATING_NM)
 
 
+def estimate_startup_rate_limit(rating: float) -> float:
+    """:data:`ESTIMATE_STARTUP_RATE_LIMIT`'s rule at another joint torque rating (N.m): ``8 beta_0
+    HF_max / W`` with beta_0 = 1, HF_max 1 % of the rating and W = 0.05 s, N.m/s rounded to 0.1 (twice
+    :func:`estimate_rate_limit`; 2332 N.m gives 3731.2 N.m/s)."""
+    return round(8.0 * 1.0 * (0.01 * float(rating)) / _HF_WINDOW, 1)
+
+
+#: rate limit of the applied disturbance estimate through its start-up ramp, N.m/s (docs/design.md
+#: §13.12): the ramp that takes up a load present at t = 0 runs one way from rest, with no reversal
+#: under it, so its corner may take the whole of CTL-SMOOTH-001's bound (beta_0 = 1: R_0 W / 8 =
+#: HF_max) where a later slew gets half; CTL-SMOOTH-001's own box has no load at t = 0 but the model
+#: error's, whose ramps are shorter than W / 2. A 0.54 rad/s^2 x I_eff load at start-up is taken up
+#: in half the time of :data:`ESTIMATE_RATE_LIMIT`'s ramp: 3731.2 N.m/s
+ESTIMATE_STARTUP_RATE_LIMIT = estimate_startup_rate_limit(TORQUE_RATING_NM)
+
+
 def arm_controller_defaults(drives) -> dict:
     """The controller's defaults another arm's drives set (its ``[arm]`` table, docs/arms.md), by the
     rules of the SSRMS's defaults at that arm's numbers.
@@ -75,8 +93,9 @@ def arm_controller_defaults(drives) -> dict:
     dict
         ``joint_rate_limit`` the smallest joint-rate limit (rad/s; one limit for every active joint),
         ``tau_max`` per joint the SSRMS's clip-to-rating ratio 1e4/2332 times the rating (N.m;
-        :func:`clip_for_rating`), ``observer_rate_limit`` the estimate's slew rule at the smallest
-        rating (N.m/s; :func:`estimate_rate_limit`), ``armature`` the arm's J_m N^2 (kg.m^2).
+        :func:`clip_for_rating`), ``observer_rate_limit`` and ``observer_startup_rate_limit`` the
+        estimate's slew rules at the smallest rating (N.m/s; :func:`estimate_rate_limit`,
+        :func:`estimate_startup_rate_limit`), ``armature`` the arm's J_m N^2 (kg.m^2).
         Empty for None.
     """
     if not drives:
@@ -85,6 +104,7 @@ def arm_controller_defaults(drives) -> dict:
         "joint_rate_limit": min(float(x) for x in drives["rate_limit_rad_s"]),
         "tau_max": tuple(clip_for_rating(r) for r in drives["torque_rating_Nm"]),
         "observer_rate_limit": estimate_rate_limit(min(float(r) for r in drives["torque_rating_Nm"])),
+        "observer_startup_rate_limit": estimate_startup_rate_limit(min(float(r) for r in drives["torque_rating_Nm"])),
         "armature": tuple(float(a) for a in drives["armature_kgm2"]),
     }
 

@@ -712,4 +712,17 @@ def variable_table(*, n_joints, default_q0, default_q0_deg, default_model_file, 
             CFG,
             "corner of the angle fusion (angle_estimate = 'fused')",
         ),
+        (
+            "observer_startup_rate_limit",
+            "Real",
+            None,
+            "parameter",
+            "fixed",
+            "N.m/s",
+            0.0,
+            INF,
+            CFG,
+            "rate limit of the applied disturbance estimate on each joint through its start-up ramp, until it "
+            "first reaches the residual (0 = observer_rate_limit from the first step)",
+        ),
     )

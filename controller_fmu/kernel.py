@@ -23,7 +23,8 @@ Data layout (all arrays owned by the controller; built once in its constructor; 
   0 = off; ``F_H`` the control step, s), then tau_max of the active joints (n_a), N.m.
 * ``channel_params`` (``ch``, (N_CH, m)): per-channel parameters (``C_*``); rows target/y0 are used
   for j < n_p.
-* ``float_params`` also hold the applied estimate's rate limit ``F_RLIM`` (N.m/s, 0 = off) and
+* ``float_params`` also hold the applied estimate's rate limit ``F_RLIM`` (N.m/s, 0 = off), its
+  start-up rate limit ``F_RLIM0`` (N.m/s, 0 = ``F_RLIM`` from the first step) and
   filter coefficient ``F_BA`` (``exp(-2 pi f_a h)``, 0 = off), ``F_KOJ`` (1: per-row observer gains
   in ``fp[N_F + n_a : N_F + n_a + nv]``, after tau_max; ``F_KO`` then holds their largest), the
   rate estimate ``F_RATE`` (0 measured, 1 filtered) and its coefficient ``F_BR``
@@ -39,8 +40,9 @@ Data layout (all arrays owned by the controller; built once in its constructor; 
   (nv each; tau_app zero at the base and the passive joints), then its M (nv*nv, row-major),
   then the applied estimate's filtered residual r_2 and applied estimate r_a (nv each,
   :func:`shape_offset`), then the filtered joint rates (n, :func:`rate_offset`), the angle
-  fusion's fused angles and last rates (2 n, :func:`angle_offset`) and the momentum latched at the
-  first step (6, :func:`momentum_offset`).
+  fusion's fused angles and last rates (2 n, :func:`angle_offset`), the momentum latched at the
+  first step (6, :func:`momentum_offset`) and the applied estimate's start-up phases (nv,
+  :func:`startup_offset`).
 
 Rate-limited task-1 path (``F_PROF = PROFILE_RATE_LIMITED``): ``y_d = y_0 + p(t - t_p) d`` with
 ``d = target - y_0`` and the scalar path ``p`` of :func:`cruise_path` (0 to 1, cycloidal
@@ -749,7 +751,7 @@ def control_law(t, first, advance, Mc, meas, ip, fp, ch, st, theta, xi, out, A, 
         _observer_update(first, advance, fp, na, Mc, nu_m, st, o_r, nv, n)
         if fp[F_BA] > 0.0 or fp[F_RLIM] > 0.0:
             o_app = o_r + 4 * nv + nv * nv
-            _applied_update(advance, fp, st, o_r, o_app, nv)
+            _applied_update(advance, fp, st, o_r, o_app, o_r + 6 * nv + nv * nv + 3 * n + 6, nv)
             o_app += nv
     nsat = 0
     for i in range(na):

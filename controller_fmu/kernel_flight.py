@@ -15,7 +15,7 @@ from numba import njit
 
 from . import layout as _layout
 from ._vendor.jitcache import drop_stale_cache
-from .layout import F_BA, F_BR, F_H, F_LQ, F_RATE, F_RLIM, I_M, I_N, I_NA, I_NV, S_HDR
+from .layout import F_BA, F_BR, F_H, F_KO, F_LQ, F_RATE, F_RLIM, F_RLIM0, I_M, I_N, I_NA, I_NV, S_HDR
 
 # the compiled code freezes the layout's constants: numba's cache of it must follow them
 drop_stale_cache(__file__, [_layout.__file__])
@@ -58,28 +58,50 @@ def cruise_path(tau, v, T, ta):
 
 
 @njit(cache=True)
-def _applied_update(advance, fp, st, o_r, o_sh, nv):
+def _applied_update(advance, fp, st, o_r, o_sh, o_su, nv):
     """The applied estimate r_a (``st[o_sh + nv:]``, nv) from the residual r (``st[o_r:]``), a no-op
     unless ``advance``: with ``b_a = fp[F_BA] > 0`` first ``r_2 = b_a r_2 + (1 - b_a) r`` (the
     first-order filter ``K/(s + K)`` sampled exactly, ``b_a = exp(-K h)``), then with
     ``R = fp[F_RLIM] > 0`` ``r_a += clip(r_2 - r_a, -R h, R h)`` (else ``r_a = r_2``). r_2 and r_a
-    start at 0 (with the rate limit: the soft start)."""
+    start at 0 (with the rate limit: the soft start).
+
+    The start-up: with ``R_0 = fp[F_RLIM0] > 0`` each component slews at ``R_0`` instead of R
+    through its start-up ramp, the load present at t = 0 taken up in ``|L| / R_0``; every later slew
+    (a friction reversal, a disturbance's swing) is R's. A component's phase ``st[o_su + i]``:
+    ``k >= 0`` steps without a clipped slew (the residual still rising with the observer and the
+    measurement latency), -1 on its ramp (a slew clipped at R_0), -2 done: from -1 at the step that
+    closes the gap, from ``k`` after ``3 / K_O`` (``fp[F_KO]``) without a clipped slew (a load
+    whose residual never outruns R_0 needs no ramp)."""
     if not advance:
         return
     ba = fp[F_BA]
-    step = fp[F_RLIM] * fp[F_H]
+    h = fp[F_H]
+    step = fp[F_RLIM] * h
+    step0 = fp[F_RLIM0] * h
+    arm = 3.0 / fp[F_KO] if fp[F_KO] > 0.0 else 0.0
     for i in range(nv):
         x = st[o_r + i]
         if ba > 0.0:
             x = ba * st[o_sh + i] + (1.0 - ba) * x
             st[o_sh + i] = x
         if step > 0.0:
+            phase = st[o_su + i]
+            rising = step0 > 0.0 and phase > -2.0
+            lim = step0 if rising else step
             ra = st[o_sh + nv + i]
             dx = x - ra
-            if dx > step:
-                dx = step
-            elif dx < -step:
-                dx = -step
+            clipped = dx > lim or dx < -lim
+            if dx > lim:
+                dx = lim
+            elif dx < -lim:
+                dx = -lim
+            if rising:
+                if clipped:
+                    st[o_su + i] = -1.0
+                elif phase == -1.0 or (phase + 1.0) * h >= arm:
+                    st[o_su + i] = -2.0
+                else:
+                    st[o_su + i] = phase + 1.0
             x = ra + dx
         st[o_sh + nv + i] = x
 

@@ -4,7 +4,8 @@ The integer header of ``int_params`` (``I_*``), the scalar slots of ``float_para
 per-channel rows of ``channel_params`` (``C_*``), the header of ``state`` (``S_*``), the reference
 profile and mode codes, and the functions that place the variable-length parts: the ``out`` slices
 (:func:`out_layout`) and the offsets of the observer's, the applied estimate's, the rate filter's,
-the angle fusion's and the observer's momentum memory in ``state``. The arrays themselves are
+the angle fusion's and the observer's momentum memory and the applied estimate's start-up phases in
+``state``. The arrays themselves are
 described in :mod:`controller_fmu.kernel`.
 """
 
@@ -18,6 +19,7 @@ __all__ = [
     "rate_offset",
     "angle_offset",
     "momentum_offset",
+    "startup_offset",
     "state_size",
     "I_N",
     "I_NV",
@@ -45,6 +47,7 @@ __all__ = [
     "F_TACC",
     "F_SIGF",
     "F_RLIM",
+    "F_RLIM0",
     "F_BA",
     "F_KOJ",
     "F_RATE",
@@ -112,8 +115,9 @@ I_N, I_NV, I_NU, I_NA, I_NP, I_M, I_TASK, I_MODE, I_HDR = range(9)
     F_WGAIN,
     F_WRES,
     F_MOMB,
+    F_RLIM0,
     N_F,
-) = range(26)
+) = range(27)
 # per-channel rows of ch
 (C_ALPHA, C_ALPHAR, C_K, C_ETA, C_INVB, C_KP, C_KD, C_INVS, C_INVSD, C_GDT, C_TMAX, C_TARGET, C_Y0, N_CH) = range(14)
 # state header of st
@@ -181,6 +185,12 @@ def momentum_offset(nv: int, m: int, n_a: int) -> int:
     return angle_offset(nv, m, n_a) + 2 * (nv - 6)
 
 
+def startup_offset(nv: int, m: int, n_a: int) -> int:
+    """Start of the applied estimate's start-up phases in ``st`` (nv; 0 at the start, -2 once a
+    component's start-up ramp is over: :func:`controller_fmu.kernel_flight._applied_update`)."""
+    return momentum_offset(nv, m, n_a) + 6
+
+
 def state_size(nv: int, m: int, n_a: int) -> int:
     """Length of ``st``."""
-    return momentum_offset(nv, m, n_a) + 6
+    return startup_offset(nv, m, n_a) + nv

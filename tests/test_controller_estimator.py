@@ -77,10 +77,12 @@ def _applied(ctrl):
     return ctrl._state[o + 13 : o + 26].copy()
 
 
-def _kernel_fp(rlim=0.0, f_hz=math.inf):
+def _kernel_fp(rlim=0.0, f_hz=math.inf, rlim0=0.0, ko=20.0 * math.pi):
     fp = np.zeros(K.N_F + 1)
     fp[K.F_H] = H
     fp[K.F_RLIM] = rlim
+    fp[K.F_RLIM0] = rlim0
+    fp[K.F_KO] = ko
     fp[K.F_BA] = filter_coefficient(f_hz, H)
     return fp
 
@@ -88,12 +90,12 @@ def _kernel_fp(rlim=0.0, f_hz=math.inf):
 # ------------------------------------------------------------------ closed forms on the kernel
 def test_rate_limit_slope_is_exactly_R_h_per_step_and_then_follows():
     nv, R = 3, 1866.0
-    fp, st = _kernel_fp(rlim=R), np.zeros(3 * nv)
+    fp, st = _kernel_fp(rlim=R), np.zeros(4 * nv)
     target = np.array([500.0, -20.0, 0.5])
     st[:nv] = target
     ra = []
     for _ in range(400):
-        K._applied_update(True, fp, st, 0, nv, nv)
+        K._applied_update(True, fp, st, 0, nv, 3 * nv, nv)
         ra.append(st[2 * nv : 3 * nv].copy())
     ra = np.array(ra)
     k = np.arange(1, 401)[:, None]
@@ -104,23 +106,60 @@ def test_rate_limit_slope_is_exactly_R_h_per_step_and_then_follows():
     assert ra[267, 0] - ra[266, 0] == pytest.approx(500.0 - 267 * R * H, abs=1e-9) and ra[268, 0] == 500.0
     # a non-advancing call changes nothing
     before = st.copy()
-    K._applied_update(False, fp, st, 0, nv, nv)
+    K._applied_update(False, fp, st, 0, nv, 3 * nv, nv)
     assert np.array_equal(st, before)
+
+
+def test_start_up_ramp_slews_at_R0_until_it_closes_then_every_later_slew_at_R():
+    """docs/design.md §13.12: R_0 from the first clipped slew to the step that closes the gap; a
+    component whose residual never outruns R_0 leaves the start-up after 3 / K_O; the phases are the
+    kernel's, and the numpy reference follows them step for step."""
+    nv, R, R0, ko = 3, 1866.0, 3732.0, 20.0 * math.pi
+    fp, st = _kernel_fp(rlim=R, rlim0=R0, ko=ko), np.zeros(4 * nv)
+    ref = AppliedEstimate(nv, H, R, math.inf, R0, ko)
+    # two latency steps of r = 0, then a 500 N.m load and a -20 N.m one; a 0.5 N.m one (never clipped)
+    steps, ra, ra_ref, phase = 700, [], [], []
+    for k in range(steps):
+        r = np.zeros(nv) if k < 2 else np.array([500.0, -20.0, 0.5])
+        if k >= 400:
+            r = r + np.array([-300.0, 300.0, 300.0])  # a later step of the load on every component
+        st[:nv] = r
+        K._applied_update(True, fp, st, 0, nv, 3 * nv, nv)
+        ra.append(st[2 * nv : 3 * nv].copy())
+        phase.append(st[3 * nv : 4 * nv].copy())
+        ra_ref.append(ref.update(r))
+    ra, ra_ref, phase = np.array(ra), np.array(ra_ref), np.array(phase)
+    np.testing.assert_array_equal(ra, ra_ref)
+    d = np.diff(np.vstack([np.zeros(nv), ra]), axis=0)
+    # component 0: 500 N.m at R_0 from step 2: 133 full steps of R_0 h (steps 2-134), the closing one, done
+    assert np.allclose(d[2:135, 0], R0 * H, rtol=0, atol=1e-9) and ra[134, 0] < 500.0 == ra[135, 0]
+    assert np.all(phase[2:135, 0] == -1.0) and np.all(phase[135:, 0] == -2.0)
+    # component 1: 20 N.m closes in 6 steps of R_0
+    assert np.allclose(d[2:7, 1], -R0 * H, atol=1e-9) and ra[7, 1] == -20.0 and phase[7, 1] == -2.0
+    # component 2: 0.5 N.m never clipped: counting steps, done at 3 / K_O = 47.7 ms (step 47)
+    assert ra[2, 2] == 0.5 and phase[46, 2] == 47.0 and phase[47, 2] == -2.0
+    # the later 300 N.m steps slew at R on every component, not at R_0
+    assert np.allclose(d[400:560, :], np.sign([-1, 1, 1]) * R * H, rtol=0, atol=1e-9)
+    # with R_0 = 0 the start-up is R's own ramp (the phases do not move)
+    fp0, st0 = _kernel_fp(rlim=R), np.zeros(4 * nv)
+    st0[:nv] = [500.0, -20.0, 0.5]
+    K._applied_update(True, fp0, st0, 0, nv, 3 * nv, nv)
+    assert np.allclose(st0[2 * nv : 3 * nv], [R * H, -R * H, 0.5]) and np.all(st0[3 * nv :] == 0.0)
 
 
 @pytest.mark.parametrize("f_hz", [2.0, 10.0, 50.0])
 def test_estimate_filter_step_response_is_the_closed_form(f_hz):
     nv, S = 2, np.array([100.0, -3.0])
-    fp, st = _kernel_fp(f_hz=f_hz), np.zeros(3 * nv)
+    fp, st = _kernel_fp(f_hz=f_hz), np.zeros(4 * nv)
     st[:nv] = S
     out = []
     for _ in range(500):
-        K._applied_update(True, fp, st, 0, nv, nv)
-        out.append(st[2 * nv :].copy())
+        K._applied_update(True, fp, st, 0, nv, 3 * nv, nv)
+        out.append(st[2 * nv : 3 * nv].copy())
     t = H * np.arange(1, 501)[:, None]
     # exact sampling of K/(s + K) for a step held from t = 0: S (1 - exp(-2 pi f t)) at the samples
     np.testing.assert_allclose(np.array(out), S * (1 - np.exp(-2 * math.pi * f_hz * t)), rtol=0, atol=1e-10)
-    assert np.array_equal(st[nv : 2 * nv], st[2 * nv :])  # no rate limit: r_a = r_2
+    assert np.array_equal(st[nv : 2 * nv], st[2 * nv : 3 * nv])  # no rate limit: r_a = r_2
 
 
 def test_rate_filter_step_response_and_lag():
@@ -181,7 +220,7 @@ def _closed_loop(ctrl, steps, observer_ref=None, applied_ref=None, rate_ref=None
 
 def test_applied_estimate_is_rate_limited_and_soft_started_while_the_reported_one_is_r():
     R = 200.0
-    ctrl = _ctrl(observer_rate_limit=R)
+    ctrl = _ctrl(observer_rate_limit=R, observer_startup_rate_limit=0.0)  # R's own start-up ramp
     r, ra, _, _ = _closed_loop(ctrl, 600)
     act = 6 + np.flatnonzero(~np.array(FS))
     dra = np.diff(np.vstack([np.zeros(13), ra]), axis=0)[:, act]
@@ -200,13 +239,14 @@ def test_kernel_equals_the_numpy_references_with_every_feature_on():
     ctrl = _ctrl(
         observer_gain=gains,
         observer_rate_limit=1866.0,
+        observer_startup_rate_limit=3732.0,
         observer_filter_hz=8.0,
         rate_estimate="filtered",
         rate_filter_hz=50.0,
     )
     nom = NominalModel()
     obs = MomentumObserver(13, np.r_[[max(gains)] * 6, gains], H)
-    app = AppliedEstimate(13, H, 1866.0, 8.0)
+    app = AppliedEstimate(13, H, 1866.0, 8.0, 3732.0, max(gains))
     _, ra, _, worst = _closed_loop(ctrl, 1200, obs, app, RateFilter(50.0, H), nom)
     assert worst["r"] < 1e-8 and worst["ra"] < 1e-9
     assert np.abs(ra[-1, 6:9]).max() > 10.0  # the estimate did real work
@@ -239,6 +279,7 @@ def test_filtered_rates_change_the_law():
     "kw,msg",
     [
         (dict(observer_rate_limit=-1.0), "observer_rate_limit must be a finite number >= 0"),
+        (dict(observer_startup_rate_limit=math.inf), "observer_startup_rate_limit must be a finite number >= 0"),
         (dict(observer_filter_hz=-1.0), "observer_filter_hz must be a number in (0, inf] Hz (0 or inf = off)"),
         (dict(rate_filter_hz=math.inf), "rate_filter_hz must be a number in (0, inf)"),
         (dict(rate_estimate="kalman"), "rate_estimate is 'kalman'; allowed: measured, filtered"),
@@ -416,8 +457,10 @@ def test_the_kernels_momentum_offset_is_the_layouts():
     for nv, m, na in ((13, 2, 5), (12, 4, 4), (16, 1, 9)):
         n = nv - 6
         assert K.momentum_offset(nv, m, na) == K.obs_offset(m, na) + 6 * nv + nv * nv + 3 * n
-        assert K.state_size(nv, m, na) == K.momentum_offset(nv, m, na) + 6
+        assert K.startup_offset(nv, m, na) == K.momentum_offset(nv, m, na) + 6
+        assert K.state_size(nv, m, na) == K.startup_offset(nv, m, na) + nv
     assert "o_r + 6 * nv + nv * nv + 3 * n" in inspect.getsource(K.control_law)
+    assert "o_r + 6 * nv + nv * nv + 3 * n + 6" in inspect.getsource(K.control_law)
 
 
 def test_momentum_twist_cuts_the_residuals_rate_noise_at_the_nominal_profile():
