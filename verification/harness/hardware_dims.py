@@ -20,7 +20,8 @@ dimension                     unit      nominal .. ideal    ``[hardware]`` field
                                                             ``gyro_bias`` times the fraction
 ============================  ========  ==================  ==============================================
 
-(R = 2332 N.m the rating, w_max = 0.0698 rad/s the joint-rate limit, as the profiles'.) 32 resolver
+(R = 2332 N.m the rating, w_max = 0.0698 rad/s the joint-rate limit, as the profiles'; for another
+arm each joint's own R_i and w_i, one value per joint: docs/arms.md.) 32 resolver
 bits resolve 1.5e-12 rad at the output of a 1000:1 gear: the exact rate, for every purpose here.
 """
 
@@ -41,7 +42,7 @@ HARDWARE_DIMS = {
 }
 
 
-def hardware_fields(dims: dict, step_size: float = 1e-3) -> dict:
+def hardware_fields(dims: dict, step_size: float = 1e-3, ratings=None, rate_limits=None) -> dict:
     """The ``[hardware]`` fields of sampled hardware dimensions.
 
     Parameters
@@ -50,6 +51,9 @@ def hardware_fields(dims: dict, step_size: float = 1e-3) -> dict:
         :data:`HARDWARE_DIMS` names -> sampled values.
     step_size : float
         The plant's internal step, s (the nominal gyro noise is per sample).
+    ratings, rate_limits : sequence of float, shape (n,), optional
+        Each joint's torque rating (N.m) and joint-rate limit (rad/s) the friction is a fraction
+        of (another arm's); None: the SSRMS's R and w_max (one value for every joint).
 
     Returns
     -------
@@ -67,10 +71,17 @@ def hardware_fields(dims: dict, step_size: float = 1e-3) -> dict:
         elif dim == "torque_loop_lag_ms":
             out["torque_bandwidth_hz"] = math.inf if v <= 0 else 1.0 / (2.0 * math.pi * v * 1e-3)
         elif dim == "friction_fraction":
-            fc = float(v) * TORQUE_RATING_NM
-            out["friction_coulomb"] = fc
-            out["friction_static"] = stiction * fc
-            out["friction_viscous"] = fc / JOINT_RATE_LIMIT
+            if ratings is None:
+                fc = float(v) * TORQUE_RATING_NM
+                out["friction_coulomb"] = fc
+                out["friction_static"] = stiction * fc
+                out["friction_viscous"] = fc / JOINT_RATE_LIMIT
+            else:
+                fcs = [float(v) * r for r in ratings]
+                lims = rate_limits if rate_limits is not None else [JOINT_RATE_LIMIT] * len(fcs)
+                out["friction_coulomb"] = fcs
+                out["friction_static"] = [stiction * fc for fc in fcs]
+                out["friction_viscous"] = [fc / w for fc, w in zip(fcs, lims)]
         elif dim == "ripple_fraction":
             out["ripple_fraction"] = float(v)
         elif dim == "base_sensing_fraction":

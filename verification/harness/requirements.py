@@ -84,7 +84,10 @@ __all__ = [
     "DEFAULT_REQUIREMENTS_DIR",
     "point_to_scenario_dict",
     "PROFILE_DIMS",
+    "RATING_DIMS",
+    "PROFILE_KEYS",
     "I_EFF_KGM2",
+    "parse_tables",
 ]
 
 
@@ -114,6 +117,7 @@ ENVELOPE_DIMS = {
     "failure_time_s": (None, "failure_time_s", "s"),
     "dist_accel_radps2": ("disturbance", "amplitude_Nm", "rad/s^2"),
     "dist_bias_accel_radps2": ("disturbance", "bias_Nm", "rad/s^2"),
+    "dist_rating_fraction": ("disturbance", "amplitude_Nm", "1"),
     **{k: ("hardware", k, unit) for k, unit in HARDWARE_DIMS.items()},
 }
 #: effective joint inertias I_eff,i = 1/[M^-1]_ii of joints 1..7, kg.m^2: the study's truth model at
@@ -123,6 +127,13 @@ I_EFF_KGM2 = (164.8, 668.0, 354.5, 885.8, 16.59, 11.50, 0.069)
 #: envelope dimensions in rad/s^2 that set a per-joint torque a x I_eff,i (N.m), added to the
 #: uniform N.m dimension of the same scenario field (amplitude or bias)
 PROFILE_DIMS = ("dist_accel_radps2", "dist_bias_accel_radps2")
+#: envelope dimensions that are a fraction f of each joint's torque rating: the per-joint torque
+#: f x rating_i (N.m, ``[req.scenarios] profile.rating_Nm``), added like :data:`PROFILE_DIMS`
+RATING_DIMS = ("dist_rating_fraction",)
+#: ``[req.scenarios] profile`` keys: the per-joint vectors the profiled dimensions multiply
+#: (``i_eff_kgm2``: default :data:`I_EFF_KGM2`; ``rating_Nm``: required by :data:`RATING_DIMS`;
+#: ``rating_Nm`` and ``rate_limit_rad_s`` also set the friction of ``friction_fraction`` per joint)
+PROFILE_KEYS = ("i_eff_kgm2", "rating_Nm", "rate_limit_rad_s")
 #: non-trace checks a requirement may ask for: name -> what it checks (the registry is
 #: :data:`verification.harness.checks.CHECKS`)
 KNOWN_CHECKS = {name: c.text for name, c in CHECKS.items()}
@@ -159,6 +170,7 @@ _SCN = {
     "pinned",
     "reported",
     "variants",
+    "profile",
 }
 _VARIANT = {"controller", "params", "runner"}
 _UID_RE = re.compile(r"^[A-Z][A-Z0-9]*(-[A-Z0-9]+)+$")
@@ -223,6 +235,9 @@ class ScenarioPlan:
         point's hardware dimensions are then the profile's).
     variants : dict
         name -> {controller, params, runner}: second runs of every scenario.
+    profile : dict
+        :data:`PROFILE_KEYS` -> per-joint tuple: the arm's I_eff (kg.m^2) and torque ratings (N.m)
+        the profiled dimensions multiply (empty: the SSRMS's :data:`I_EFF_KGM2`; docs/arms.md).
     """
 
     tasks: tuple
@@ -237,6 +252,7 @@ class ScenarioPlan:
     pinned: tuple = ()
     reported: tuple = ()
     variants: dict = field(default_factory=dict)
+    profile: dict = field(default_factory=dict)
 
     @property
     def pairs(self) -> list:
@@ -379,8 +395,9 @@ def point_to_scenario_dict(
             d.setdefault("hardware", {})["hardware_profile"] = str(value)
             continue
         table, key, _ = ENVELOPE_DIMS[dim]
-        if dim in PROFILE_DIMS:
-            profiled[key] = float(value)
+        if dim in PROFILE_DIMS or dim in RATING_DIMS:
+            vec = plan.profile.get("rating_Nm" if dim in RATING_DIMS else "i_eff_kgm2", I_EFF_KGM2)
+            profiled.setdefault(key, []).append((float(value), vec))
             continue
         if table is None:
             if key == "target_offset_deg":
@@ -391,21 +408,26 @@ def point_to_scenario_dict(
                 d[key] = float(value)
         else:
             d.setdefault(table, {})[key] = float(value)
-    for key, accel in sorted(profiled.items()):
+    for key, terms in sorted(profiled.items()):
         dist = d.setdefault("disturbance", {})
         uniform = dist.get(key, 0.0)
+        n = len(terms[0][1])
         if isinstance(uniform, list):
             uniform = [float(x) for x in uniform]
         else:
-            uniform = [float(uniform)] * len(I_EFF_KGM2)
-        if len(uniform) != len(I_EFF_KGM2):
+            uniform = [float(uniform)] * n
+        if len(uniform) != n:
             raise FreeswingInputError(
                 f"scenario: field 'disturbance.{key}': {len(uniform)} values; allowed: "
-                f"{len(I_EFF_KGM2)} (one per joint, the a x I_eff profile is added to them)"
+                f"{n} (one per joint, the a x I_eff profile is added to them)"
             )
-        dist[key] = [u + accel * i for u, i in zip(uniform, I_EFF_KGM2)]
+        for value, vec in terms:
+            uniform = [u + value * i for u, i in zip(uniform, vec)]
+        dist[key] = uniform
     if hw:
-        d.setdefault("hardware", {}).update(hardware_fields(hw, float(d.get("plant_step_s", 1e-3))))
+        step = float(d.get("plant_step_s", 1e-3))
+        ratings, limits = plan.profile.get("rating_Nm"), plan.profile.get("rate_limit_rad_s")
+        d.setdefault("hardware", {}).update(hardware_fields(hw, step, ratings, limits))
     if "hardware" in d and "noise_seed" not in d["hardware"]:
         # each run its own noise realisation, from the run's seed (the plant's seeds are 31-bit)
         d["hardware"]["noise_seed"] = int(seed) % 2**31
@@ -617,6 +639,26 @@ class _Checker:
                     return None
         return out
 
+    def _profile(self, uid, p, envelope) -> dict:
+        """``[req.scenarios] profile``: per-joint vectors of positive numbers, one length."""
+        out: dict = {}
+        if not isinstance(p, dict):
+            self.add(uid, "scenarios.profile", f"must be a table; allowed keys: {', '.join(PROFILE_KEYS)}")
+            return out
+        for k, v in sorted(p.items()):
+            if k not in PROFILE_KEYS:
+                self.add(uid, f"scenarios.profile.{k}", f"unknown field; allowed: {', '.join(PROFILE_KEYS)}")
+            elif not isinstance(v, list) or not v or not all(_isnum(x) and x > 0 for x in v):
+                self.add(uid, f"scenarios.profile.{k}", "must be a list of numbers > 0 (one per joint)")
+            else:
+                out[k] = tuple(float(x) for x in v)
+        if len({len(v) for v in out.values()}) > 1:
+            self.add(uid, "scenarios.profile", "its vectors must have one length (the arm's joints)")
+        for dim in RATING_DIMS:
+            if dim in envelope and "rating_Nm" not in out:
+                self.add(uid, f"envelope.{dim}", "needs scenarios.profile.rating_Nm (the torque ratings it scales)")
+        return out
+
     def scenarios(self, uid, s, envelope, crit, has_acc):
         if not isinstance(s, dict):
             self.add(uid, "scenarios", "must be a table")
@@ -760,6 +802,7 @@ class _Checker:
                     )
             for name in sorted(set(variants) - used):
                 self.add(uid, f"scenarios.variants.{name}", "is not used by any acceptance signal")
+        profile = self._profile(uid, s.get("profile", {}), envelope)
         if len(self.problems) > n0:
             return None
         plan = ScenarioPlan(
@@ -775,6 +818,7 @@ class _Checker:
             pinned=tuple(pinned),
             reported=tuple(reported),
             variants=variants,
+            profile=profile,
         )
         # every combination must make a valid scenario (nominal point), and every variant too
         for task, ctrl in plan.pairs:
@@ -872,6 +916,18 @@ def parse_requirements(text: str, file: str = "<string>") -> RequirementSet:
     """Validate requirements from TOML text (tests, tools). Raises RequirementsError."""
     ch = _Checker(file)
     reqs = _parse_text(text, file, ch)
+    problems = ch.problems
+    items = _link(reqs, problems) if not problems else {}
+    if problems:
+        raise RequirementsError(problems)
+    return RequirementSet(items, file)
+
+
+def parse_tables(tables: list, file: str) -> RequirementSet:
+    """Validate and link requirement tables given as dicts (a derived set, e.g. for another arm:
+    :mod:`.arm_requirements`). Raises RequirementsError."""
+    ch = _Checker(file)
+    reqs = [r for i, t in enumerate(tables) if (r := ch.requirement(t, i)) is not None]
     problems = ch.problems
     items = _link(reqs, problems) if not problems else {}
     if problems:

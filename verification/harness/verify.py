@@ -86,6 +86,13 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         help="folder of a robustness map (map.json of `freeswing compare --map`) that judges the "
         "map's requirements (default: compare/ beside the report folder)",
     )
+    p.add_argument(
+        "--model", default=None, metavar="ARM", help="verify another arm: ARM.urdf or ARM.xml, built into its FMUs"
+    )
+    p.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
+    p.add_argument(
+        "--fmu-dir", dest="fmu_dir", default=None, metavar="DIR", help="verify the arm of a `freeswing build --model` folder"
+    )
     return p
 
 
@@ -336,6 +343,12 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
         Bad input (requirements, options): the CLI maps it to exit code 2.
     """
     o = _options(args)
+    if getattr(o, "model", None) or getattr(o, "fmu_dir", None):
+        from .arm_verify import arm_cli_main
+
+        return arm_cli_main(o)
+    if getattr(o, "end_effector", None):
+        raise FreeswingInputError("--end-effector: only with --model ARM")
     t0 = time.perf_counter()
     workers = getattr(o, "workers", None)
     if workers is not None and workers < 1:
