@@ -33,8 +33,15 @@ def reduced_form(table_path, out) -> dict:
     feas = {s.key: ("feasible" if s.feasible else "infeasible") for s in failure_sets(load_requirements(), arm)}
     sets = [(int(k[1]), tuple(int(j) for j in k.split("-F")[1:])) for k in spec["sets"]]
     res = run_arm_verify(
-        arm, out, CosimRunner(fmu), fmu_dir=fmu, seed=spec["seed"], workers=1, uids=spec["requirements"],
-        sets=sets, reduce=True,
+        arm,
+        out,
+        CosimRunner(fmu),
+        fmu_dir=fmu,
+        seed=spec["seed"],
+        workers=1,
+        uids=spec["requirements"],
+        sets=sets,
+        reduce=True,
     )
     return {"feasibility": feas, "verdicts": res.verdicts(), "wall_s": time.perf_counter() - t0}
 

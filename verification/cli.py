@@ -102,6 +102,8 @@ def main(argv=None) -> int:
     """Entry point of the ``freeswing`` console script; returns the exit code."""
     args = build_parser().parse_args(argv)
     module, func = _COMMANDS[args.command]
+    if args.command == "verify" and (getattr(args, "model", None) or getattr(args, "fmu_dir", None)):
+        module, func = "verification.harness.arm_verify", "arm_cli_main"  # another arm (docs/arms.md)
     try:
         fn = getattr(importlib.import_module(module), func)
         rc = fn(args)

@@ -193,7 +193,7 @@ def _per_joint(acc: dict, param: str, values: dict) -> None:
     if len(set(vals)) == 1:
         acc["params"][param] = vals[0]
         return
-    (var, sig), = acc["signals"].items()
+    ((var, sig),) = acc["signals"].items()
     field = sig.split(".", 1)[1]
     terms, signals = [], {}
     for k, (joint, v) in enumerate(sorted(values.items()), start=1):

@@ -9,7 +9,7 @@ over the failure sets a rule fixes before any run (docs/arms.md, docs/verificati
    active joints than controlled variables. Each is checked for feasibility on the nominal model
    (:func:`verification.arm.feasibility.task_feasibility`, the scenario of CTL-CONV-001's nominal
    point); the feasible ones are verified, each requirement's uid suffixed ``-T<task>-F<j>...``,
-   the infeasible ones listed with their failing bound (``failure_sets.json``, ``failure_sets.md``);
+   the infeasible ones listed with their failing bound (``failure_sets.json``, ``failure_sets.txt``);
 4. the campaign and the report of ``freeswing verify`` (:func:`verification.harness.verify.run_verify`).
 
 The gains are the controller's defaults at the arm's ``[arm]`` table (docs/arms.md), never tuned
@@ -23,6 +23,7 @@ import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ..errors import FreeswingInputError
 from .arm_requirements import ArmNumbers, arm_numbers, derive_requirements
@@ -93,7 +94,9 @@ def arm_requirement_set(reqs: RequirementSet, arm: ArmNumbers, sets, uids=None, 
 
     ``uids`` keeps only these requirements (and their parents); ``reduce`` runs each on its nominal
     point alone (no pinned points, no samples: CI's reduced form)."""
-    tables, parents, excluded = [], {}, {}
+    tables: list = []
+    parents: dict[str, dict] = {}
+    excluded: dict[str, str] = {}
     for fs in sets:
         if not fs.feasible:
             continue
@@ -127,7 +130,7 @@ class ArmCampaign:
     sets: list
     reqs: RequirementSet
     excluded: dict
-    campaign: object
+    campaign: Any
 
     def verdicts(self) -> dict:
         """uid -> verdict of every derived requirement."""
@@ -150,17 +153,38 @@ def _write_sets(out: Path, arm: ArmNumbers, sets, excluded, verdicts) -> None:
     ]
     doc = {"arm": arm.name, "model_file": arm.model_file, "failure_sets": rows, "not_derived": excluded}
     (out / "failure_sets.json").write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
-    lines = [f"# Failure sets of {arm.name}", "", "| set | failed | feasible | verdicts / failing bound |", "| --- | --- | --- | --- |"]
+    lines = [
+        f"# Failure sets of {arm.name}",
+        "",
+        "| set | failed | feasible | verdicts / failing bound |",
+        "| --- | --- | --- | --- |",
+    ]
     for r in rows:
-        what = ", ".join(f"{u}: {v}" for u, v in sorted(r["verdicts"].items())) if r["feasible"] else "; ".join(r["problems"])
+        what = (
+            ", ".join(f"{u}: {v}" for u, v in sorted(r["verdicts"].items()))
+            if r["feasible"]
+            else "; ".join(r["problems"])
+        )
         lines.append(f"| {r['key']} | {', '.join(r['failed_names'])} | {'yes' if r['feasible'] else 'no'} | {what} |")
     lines += ["", "Not derived for this arm:", ""] + [f"- {u}: {why}" for u, why in sorted(excluded.items())]
-    (out / "failure_sets.md").write_text("\n".join(lines) + "\n")
+    (out / "failure_sets.txt").write_text("\n".join(lines) + "\n")
 
 
 def run_arm_verify(
-    arm: ArmNumbers, out, runner, *, fmu_dir=None, seed=0, quick=False, workers=1, uids=None, sets=None,
-    reduce=False, requirements_dir=None, progress=False, command="",
+    arm: ArmNumbers,
+    out,
+    runner,
+    *,
+    fmu_dir=None,
+    seed=0,
+    quick=False,
+    workers=1,
+    uids=None,
+    sets=None,
+    reduce=False,
+    requirements_dir=None,
+    progress=False,
+    command="",
 ) -> ArmCampaign:
     """Derive, check the failure sets, run the campaign on the feasible ones, write the report."""
     from .verify import run_verify
@@ -170,8 +194,16 @@ def run_arm_verify(
     derived, excluded = arm_requirement_set(reqs, arm, fsets, uids=uids, reduce=reduce)
     out = Path(out)
     camp = run_verify(
-        derived, out, runner, seed=seed, quick=quick, workers=workers, fmu_dir=fmu_dir, progress=progress,
-        command=command, map_dir=out / "no-map",
+        derived,
+        out,
+        runner,
+        seed=seed,
+        quick=quick,
+        workers=workers,
+        fmu_dir=fmu_dir,
+        progress=progress,
+        command=command,
+        map_dir=out / "no-map",
     )
     out.mkdir(parents=True, exist_ok=True)
     verdicts = {u: o.verdict for u, o in camp.outcomes.items()}
@@ -196,7 +228,9 @@ def arm_cli_main(o) -> int:
     if model and fmu_dir:
         raise FreeswingInputError("--model and --fmu-dir: give one (the arm's file, or the folder built for it)")
     if fmu_dir and not (Path(fmu_dir) / "FreeFloatingManipulator.fmu").is_file():
-        raise FreeswingInputError(f"--fmu-dir {fmu_dir}: no FreeFloatingManipulator.fmu; allowed: a 'freeswing build --model' folder")
+        raise FreeswingInputError(
+            f"--fmu-dir {fmu_dir}: no FreeFloatingManipulator.fmu; allowed: a 'freeswing build --model' folder"
+        )
     seed = int(getattr(o, "seed", 0) or 0)
     if seed < 0:
         raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
@@ -214,15 +248,23 @@ def arm_cli_main(o) -> int:
     if seed:
         argv += ["--seed", str(seed)]
     res = run_arm_verify(
-        arm, out, CosimRunner(fmu_dir), fmu_dir=fmu_dir, seed=seed, quick=bool(getattr(o, "quick", False)),
-        workers=getattr(o, "workers", None), uids=getattr(o, "only", None),
-        requirements_dir=getattr(o, "requirements", None), progress=True, command=shlex.join(argv),
+        arm,
+        out,
+        CosimRunner(fmu_dir),
+        fmu_dir=fmu_dir,
+        seed=seed,
+        quick=bool(getattr(o, "quick", False)),
+        workers=getattr(o, "workers", None),
+        uids=getattr(o, "only", None),
+        requirements_dir=getattr(o, "requirements", None),
+        progress=True,
+        command=shlex.join(argv),
     )
     for s in res.sets:
         state = "verified" if s.feasible else "infeasible: " + "; ".join(s.problems)
         print(f"{res.arm.name} {s.key}: {state}")
     for uid, v in sorted(res.verdicts().items()):
         print(f"  {uid}: {v}")
-    print(f"report: {out / 'index.html'}; failure sets: {out / 'failure_sets.md'}")
+    print(f"report: {out / 'index.html'}; failure sets: {out / 'failure_sets.txt'}")
     failed = any(v == "FAIL" for v in res.verdicts().values())
     return 1 if (failed and getattr(o, "strict", False)) else 0

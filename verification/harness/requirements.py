@@ -382,7 +382,7 @@ def point_to_scenario_dict(
     d.update(task=task, controller=controller, duration_s=plan.duration_s, name=name, seed=seed)
     params = dict(plan.params)
     params.update(plan.task_params.get(task, {}))
-    profiled = {}
+    profiled: dict[str, list] = {}
     hw = {}
     for dim, value in sorted(point.items()):
         if dim.startswith("params."):

@@ -91,7 +91,11 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     )
     p.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
     p.add_argument(
-        "--fmu-dir", dest="fmu_dir", default=None, metavar="DIR", help="verify the arm of a `freeswing build --model` folder"
+        "--fmu-dir",
+        dest="fmu_dir",
+        default=None,
+        metavar="DIR",
+        help="verify the arm of a `freeswing build --model` folder",
     )
     return p
 
@@ -344,9 +348,9 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     """
     o = _options(args)
     if getattr(o, "model", None) or getattr(o, "fmu_dir", None):
-        from .arm_verify import arm_cli_main
-
-        return arm_cli_main(o)
+        raise FreeswingInputError(
+            "--model/--fmu-dir: run through `freeswing verify` (verification.harness.arm_verify.arm_cli_main)"
+        )
     if getattr(o, "end_effector", None):
         raise FreeswingInputError("--end-effector: only with --model ARM")
     t0 = time.perf_counter()
