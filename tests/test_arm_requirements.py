@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from verification.arm.inertia import arm_i_eff
 from verification.harness.arm_requirements import (
     NOT_DERIVED,
     SSRMS_RATING_NM,
@@ -85,6 +86,9 @@ def test_every_bound_follows_the_arm_by_its_rule_never_kept_at_the_ssrms_value(r
 def test_per_joint_ratings_are_spelled_over_the_active_joints(reqs):
     arm = arm_numbers(str(FREEFLYER))
     assert arm.torque_rating_Nm == (40.0,) * 4 + (15.0,) * 3 and arm.controller_rate_limit == 0.0873
+    # I_eff: the truth model at the home pose, 4 significant digits
+    truth = arm_i_eff(FREEFLYER, "truth", q0=[0.0] * 7)
+    assert arm.i_eff_kgm2 == tuple(float(f"{v:.3e}") for v in truth) and arm.i_eff_kgm2[1] == 6.5
     t = _tables(reqs, arm, task=1, failed=(4, 6))
     acc = t["CTL-TRQ-001"]["acceptance"]
     assert acc["params"] == {"rating_1": 40.0, "rating_2": 40.0, "rating_3": 40.0, "rating_5": 15.0, "rating_7": 15.0}
@@ -151,6 +155,7 @@ def _verify(tmp_path, *args):
         (["--fmu-dir", "tests"], "no FreeFloatingManipulator.fmu"),
         (["--end-effector", "tool0"], "only with --model"),
         (["--model", str(FREEFLYER), "--full"], "--full: not with --model"),
+        (["--model", str(FREEFLYER), "--only", "PLT-MOM-001"], "not a requirement derived for another arm"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, message):

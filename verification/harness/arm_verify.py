@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FreeswingInputError
-from .arm_requirements import ArmNumbers, arm_numbers, derive_requirements
+from .arm_requirements import NOT_DERIVED, ArmNumbers, arm_numbers, derive_requirements
 from .requirements import RequirementSet, load_requirements, parse_tables
 
 __all__ = ["ArmCampaign", "FailureSet", "arm_requirement_set", "failure_sets", "run_arm_verify", "arm_cli_main"]
@@ -234,8 +234,18 @@ def arm_cli_main(o) -> int:
     seed = int(getattr(o, "seed", 0) or 0)
     if seed < 0:
         raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
+    workers = getattr(o, "workers", None)
+    if workers is not None and workers < 1:
+        raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
+    if fmu_dir and getattr(o, "end_effector", None):
+        raise FreeswingInputError("--end-effector: only with --model ARM (the folder's arm is built)")
     out = Path(getattr(o, "out", None) or "out/verify-arm")
     _check_out(out)
+    reqs = load_requirements(getattr(o, "requirements", None))
+    for uid in getattr(o, "only", None) or []:
+        if uid not in reqs or uid in NOT_DERIVED:
+            allowed = ", ".join(u for u in reqs.uids if u not in NOT_DERIVED)
+            raise FreeswingInputError(f"--only {uid}: not a requirement derived for another arm; allowed: {allowed}")
     if model:
         from ..fmu.arm_build import arm_build
         from ..fmu.build import build_fmus
@@ -243,7 +253,6 @@ def arm_cli_main(o) -> int:
         build = arm_build(model, getattr(o, "end_effector", None))  # bad input before anything is written
         fmu_dir = str(build_fmus(progress=sys.stderr.isatty(), arm=build).directory)
     arm = arm_numbers(str(fmu_dir), "--fmu-dir" if not model else "--model")
-    load_requirements(getattr(o, "requirements", None))
     argv = ["freeswing", "verify", "--model" if model else "--fmu-dir", str(model or fmu_dir), "--out", str(out)]
     if seed:
         argv += ["--seed", str(seed)]
@@ -254,7 +263,7 @@ def arm_cli_main(o) -> int:
         fmu_dir=fmu_dir,
         seed=seed,
         quick=bool(getattr(o, "quick", False)),
-        workers=getattr(o, "workers", None),
+        workers=workers,
         uids=getattr(o, "only", None),
         requirements_dir=getattr(o, "requirements", None),
         progress=True,
