@@ -606,7 +606,7 @@ def _model_drives(arm, where: str):
 def _arm_params(params: dict, drives) -> dict:
     """``params`` with the controller defaults of the model's drives where the scenario sets none
     (:func:`controller_fmu.flight.arm_controller_defaults`: joint_rate_limit, tau_max,
-    observer_rate_limit; the armature is the scenario's ``[arm]`` field)."""
+    observer_rate_limit, observer_startup_rate_limit; the armature is the scenario's ``[arm]`` field)."""
     if drives is None or not isinstance(params, dict):
         return params
     from controller_fmu.flight import arm_controller_defaults

@@ -12,8 +12,8 @@ The arm's drives and ratings come from its ``[arm]`` table beside the model
 printed by the build and kept in the manifest's ``drives.warnings`` and on the documentation
 page). They enter the manifest as ``drives`` (per joint), from which both FMUs take their
 defaults (the plant's ``armature`` and ``gear_ratio``, the ratings its hardware profiles' friction
-refers to; the controller's ``joint_rate_limit``, ``tau_max``, ``observer_rate_limit`` and
-``armature``).
+refers to; the controller's ``joint_rate_limit``, ``tau_max``, ``observer_rate_limit``,
+``observer_startup_rate_limit`` and ``armature``).
 
 The home pose is the model's own (``qpos0``: the MJCF's hinge ``ref``, zeros for a URDF). The SSP's
 scenario is the paper's task 1 on that arm: the failed joints of
@@ -138,7 +138,8 @@ class ArmBuild:
 
     def _controller_params(self) -> tuple:
         """The controller defaults the arm's drives set (``joint_rate_limit``, ``tau_max``,
-        ``observer_rate_limit``: :func:`controller_fmu.flight.arm_controller_defaults`), written into
+        ``observer_rate_limit``, ``observer_startup_rate_limit``:
+        :func:`controller_fmu.flight.arm_controller_defaults`), written into
         the scenario so that an in-process run of it is the FMUs' run (their defaults are the same)."""
         from controller_fmu.flight import arm_controller_defaults
 
