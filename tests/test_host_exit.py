@@ -27,11 +27,20 @@ from verification.hostenv import REQUIRED_MODULES, host_env
 
 pytestmark = pytest.mark.req("FMU-CMP-001")
 N_RUNS = 20
-#: fewer runs where the abort without the guard is certain: the C host aborted in 50 of 50 runs
-#: before it (docs/fmi.md), so 3 runs see a guard that stops working with probability
-#: >= 1 - 0.06^3 (0.06: the 95 % lower Clopper-Pearson bound of 50/50); fmpy with the plant alone
-#: aborted in 7 of 50 and keeps N_RUNS, as do the kinds without a measurement
-RUNS = {"c-host": 3}
+#: fewer runs where the repetitions add nothing to catching a guard that stops working. Measured
+#: without the guard (``FREESWING_NO_EXIT_GUARD=1 benchmarks/exit_aborts.py --n 50``):
+#:
+#: * the C host aborted in 50 of 50 runs (docs/fmi.md; 10 of 10 again when re-measured), so 3 runs
+#:   see a broken guard with probability >= 1 - 0.06^3 = 0.9998 (0.06: one minus the 95 % lower
+#:   Clopper-Pearson bound of 50/50);
+#: * fmpy with the plant alone aborted in 21 of 50 (7 of 50 in docs/fmi.md's older measurement):
+#:   the 95 % lower bound 0.30 gives N_RUNS = 20 runs a probability >= 1 - 0.70^20 = 0.999; it
+#:   keeps N_RUNS;
+#: * ``freeswing simulate`` with both FMUs and libcosim with the SSP aborted in 0 of 50 runs each:
+#:   their repetitions do not measurably catch a broken guard (the C host and fmpy-plant above do,
+#:   and test_plant_fmu_keeps_its_module_dict_and_guards_its_library checks the guard is armed), so
+#:   they need only enough runs for a host that fails to exit cleanly every time (one), kept at 3
+RUNS = {"c-host": 3, "simulate-pair": 3, "libcosim-ssp": 3}
 
 
 @pytest.fixture(scope="module")

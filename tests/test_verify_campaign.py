@@ -41,8 +41,20 @@ def _report(tmp_path, reqs, runner=F.fake_runner, workers=1, seed=3, name="repor
     return camp, out
 
 
-def test_known_good_passes_known_bad_fails_parent_marked_norun_listed(tmp_path, reqs):
-    camp, out = _report(tmp_path, reqs)
+@pytest.fixture(scope="module")
+def good_and_bad(tmp_path_factory):
+    """The fake campaign of GOOD_AND_BAD at seed 3, run once for the tests that only read it:
+    ``(campaign, report folder, requirements folder)``."""
+    tmp = tmp_path_factory.mktemp("good-and-bad")
+    d = tmp / "reqs"
+    d.mkdir()
+    (d / "fake.toml").write_text(F.GOOD_AND_BAD)
+    camp, out = _report(tmp, load_requirements(d))
+    return camp, out, d
+
+
+def test_known_good_passes_known_bad_fails_parent_marked_norun_listed(good_and_bad):
+    camp, out, _ = good_and_bad
     o = camp.outcomes
     assert o["TST-CONV-001"].verdict == PASS
     assert o["TST-CONV-001"].counts == {PASS: 5, FAIL: 0, INCONCLUSIVE: 0}  # nominal + 4 samples
@@ -61,8 +73,8 @@ def test_known_good_passes_known_bad_fails_parent_marked_norun_listed(tmp_path, 
     assert 'id="TST-NORUN-001"' in html and "NOT-RUN: no scenarios" in html
 
 
-def test_counterexample_reproduces(tmp_path, req_dir, reqs):
-    camp, out = _report(tmp_path, reqs)
+def test_counterexample_reproduces(good_and_bad):
+    camp, out, req_dir = good_and_bad
     cexs = camp.outcomes["TST-TRQ-001"].counterexamples
     assert cexs and all(c.verdict == FAIL for c in cexs)
     ev = json.loads((out / "evidence" / "TST-TRQ-001.json").read_text())

@@ -23,23 +23,28 @@ def _verdicts(res):
 REQS = (trq("TST-C-001", 362.0, test="sprt"), trq("TST-A-001", 380.0))
 
 
-def test_local_pool_and_one_process_agree():
+@pytest.fixture(scope="module")
+def serial():
+    """The one-process campaign both executors are compared with (computed once: it is
+    deterministic and the tests only read it)."""
+    return run_full(reqset(*REQS), fake_runner, SerialExecutor(), max_runs=150)
+
+
+def test_local_pool_and_one_process_agree(serial):
     reqs = reqset(*REQS)
-    ref = run_full(reqs, fake_runner, SerialExecutor(), max_runs=150)
     with LocalPoolExecutor(2) as ex:
         pool = run_full(reqs, fake_runner, ex, max_runs=150, round_runs=7)
-    assert _verdicts(pool) == _verdicts(ref) and _kept(pool) == _kept(ref)
+    assert _verdicts(pool) == _verdicts(serial) and _kept(pool) == _kept(serial)
 
 
 @pytest.mark.cluster
-def test_dask_local_cluster_and_one_process_agree():
+def test_dask_local_cluster_and_one_process_agree(serial):
     pytest.importorskip("distributed")
     from tests.dask_local import local_cluster
     from verification.harness.dask_executor import DaskExecutor
 
     reqs = reqset(*REQS)
-    ref = run_full(reqs, fake_runner, SerialExecutor(), max_runs=150)
     with local_cluster() as cl:
         with DaskExecutor(cl.scheduler_address) as ex:
             dask = run_full(reqs, fake_runner, ex, max_runs=150)
-    assert _verdicts(dask) == _verdicts(ref) and _kept(dask) == _kept(ref)
+    assert _verdicts(dask) == _verdicts(serial) and _kept(dask) == _kept(serial)

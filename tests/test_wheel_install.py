@@ -3,6 +3,7 @@ scenarios, templates and models travel inside the package."""
 
 import glob
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,33 @@ from fmu_fixtures import built
 
 ROOT = Path(__file__).resolve().parents[1]
 FULL = bool(os.environ.get("FREESWING_FULL"))
+#: numba's cache files and fmu_common/jitcache.py's dependency record
+_JIT_FILES = ("*.nbi", "*.nbc", "*.deps.nbd")
+
+
+def _seed_jit_cache(site: Path) -> int:
+    """Copy this checkout's numba cache (what the suite's in-process runs compiled) into the
+    installed packages' ``__pycache__``; returns the number of files copied.
+
+    numba 0.68 keys a cache by a hash of its source file's content (not its path or time), and
+    :func:`fmu_common.jitcache.drop_stale_cache` deletes it when the modules it calls differ, so a
+    seeded entry is used only where the wheel's sources are byte for byte the checkout's; anything
+    else compiles as on a cold install. This spares the wheel run compiling the kernels and the
+    closed loop a second time (~45 s) and changes nothing the test asserts: the wheel's own code
+    still runs (checked below) and a file missing from the wheel still fails its import.
+    """
+    n = 0
+    for pattern in _JIT_FILES:
+        for f in ROOT.glob(f"*/**/__pycache__/{pattern}"):
+            rel = f.relative_to(ROOT)
+            if rel.parts[0] not in ("plant", "controller_fmu", "verification", "fmu_common"):
+                continue
+            dest = site / rel
+            if dest.parent.parent.is_dir():  # the package directory is in the wheel
+                dest.parent.mkdir(exist_ok=True)
+                shutil.copy2(f, dest)
+                n += 1
+    return n
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +101,7 @@ def test_verify_quick_runs_from_the_wheel_in_another_folder(wheel_site, tmp_path
         check=True,
     ).stdout.strip()
     assert where.startswith(str(wheel_site)), where  # the wheel's code, not this checkout's
+    _seed_jit_cache(wheel_site)
     only = [] if FULL else ["--only", "CTL-TRQ-001", "--only", "PLT-MOM-001"]
     r = _run(wheel_site, elsewhere, "verify", "--quick", "--out", "report", *only)
     assert r.returncode == 0, r.stderr[-2000:]
