@@ -4,6 +4,8 @@ import os
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -31,3 +33,26 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _kernels_compiled_once(request):
+    """In a session that builds the FMUs (some test uses ``built``), build them first and give the
+    checkout the kernels' numba cache the build compiled (tests/fmu_fixtures.py
+    ``seed_kernel_cache``), so the in-process runs load them instead of compiling the same
+    sources a second time. A build that fails is left to the ``built`` fixture to report."""
+    if not any("built" in getattr(item, "fixturenames", ()) for item in request.session.items):
+        return
+    from fmu_fixtures import seed_kernel_cache
+
+    # each kernel's import writes its dependency record, which seed_kernel_cache compares
+    import controller_fmu.kernel
+    import controller_fmu.kernel_flight
+    import plant.kernel
+    from verification.fmu.build import build_fmus
+
+    try:
+        result = build_fmus()
+    except Exception:
+        return
+    seed_kernel_cache(result)
