@@ -244,15 +244,17 @@ def test_real_runs_early_verdict_equals_the_full_run():
     )
     from verification.harness.falsify import scale_disturbance
 
+    early = {}
     for alpha in (0.25, 1.0):
         s = scale_disturbance(sc, alpha, ref)
-        early = M._simulate(s, rule, verdict_stop=True)
+        early[alpha] = M._simulate(s, rule, verdict_stop=True)
         full = M._simulate(s, rule, verdict_stop=False)
-        assert early["holds"] == full["holds"], alpha
-        assert early["t_end_s"] <= full["t_end_s"]
-    # the study: at x0.25 AFTSMC eta=0.3 converges, at x1 it does not
-    assert M._simulate(scale_disturbance(sc, 0.25, ref), rule, True)["holds"]
-    assert not M._simulate(scale_disturbance(sc, 1.0, ref), rule, True)["holds"]
+        assert early[alpha]["holds"] == full["holds"], alpha
+        assert early[alpha]["t_end_s"] <= full["t_end_s"]
+    # the study: at x0.25 AFTSMC eta=0.3 converges, at x1 it does not (the early runs above: a
+    # deterministic simulation gives the same result when run again)
+    assert early[0.25]["holds"]
+    assert not early[1.0]["holds"]
 
 
 def test_flight_map_runs_the_flight_configuration_and_says_so(tmp_path, monkeypatch):
