@@ -40,19 +40,19 @@ def _kernels_compiled_once(request):
     """In a session that builds the FMUs (some test uses ``built``), build them first and give the
     checkout the kernels' numba cache the build compiled (tests/fmu_fixtures.py
     ``seed_kernel_cache``), so the in-process runs load them instead of compiling the same
-    sources a second time. A build that fails is left to the ``built`` fixture to report."""
+    sources a second time. An import or a build that fails is left to the tests that need them to report."""
     if not any("built" in getattr(item, "fixturenames", ()) for item in request.session.items):
         return
     from fmu_fixtures import seed_kernel_cache
 
-    # each kernel's import writes its dependency record, which seed_kernel_cache compares
-    import controller_fmu.kernel
-    import controller_fmu.kernel_flight
-    import plant.kernel
-    from verification.fmu.build import build_fmus
-
     try:
+        # each kernel's import writes its dependency record, which seed_kernel_cache compares
+        import controller_fmu.kernel
+        import controller_fmu.kernel_flight
+        import plant.kernel
+        from verification.fmu.build import build_fmus
+
         result = build_fmus()
-    except Exception:
+    except Exception:  # the tests that need them report it
         return
     seed_kernel_cache(result)

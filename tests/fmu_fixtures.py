@@ -52,7 +52,7 @@ def seed_kernel_cache(result, root=None) -> list:
 
     The build compiles the plant's and the controller's kernels (``warm_up``) into each FMU's
     ``resources/<package>/__pycache__``; the in-process runs of the suite would compile the same
-    functions again from byte-identical sources (~45 s). For each module ``<stem>.py`` whose cache
+    functions again from byte-identical sources (~40 s). For each module ``<stem>.py`` whose cache
     an FMU ships, the cache files are copied into ``<package>/__pycache__`` of the checkout when
 
     * the checkout has no cache of that module yet (nothing is overwritten),

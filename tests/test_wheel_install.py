@@ -25,7 +25,7 @@ def _seed_jit_cache(site: Path) -> int:
     :func:`fmu_common.jitcache.drop_stale_cache` deletes it when the modules it calls differ, so a
     seeded entry is used only where the wheel's sources are byte for byte the checkout's; anything
     else compiles as on a cold install. This spares the wheel run compiling the kernels and the
-    closed loop a second time (~45 s) and changes nothing the test asserts: the wheel's own code
+    closed loop a second time (~40 s) and changes nothing the test asserts: the wheel's own code
     still runs (checked below) and a file missing from the wheel still fails its import.
     """
     n = 0
