@@ -29,12 +29,9 @@ def _seed_jit_cache(site: Path) -> int:
     still runs (checked below) and a file missing from the wheel still fails its import.
     """
     n = 0
-    for pattern in _JIT_FILES:
-        for f in ROOT.glob(f"*/**/__pycache__/{pattern}"):
-            rel = f.relative_to(ROOT)
-            if rel.parts[0] not in ("plant", "controller_fmu", "verification", "fmu_common"):
-                continue
-            dest = site / rel
+    for pkg in ("plant", "controller_fmu", "verification", "fmu_common"):
+        for f in (f for pattern in _JIT_FILES for f in (ROOT / pkg).glob(f"**/__pycache__/{pattern}")):
+            dest = site / f.relative_to(ROOT)
             if dest.parent.parent.is_dir():  # the package directory is in the wheel
                 dest.parent.mkdir(exist_ok=True)
                 shutil.copy2(f, dest)
