@@ -29,7 +29,16 @@ from ..errors import FreeswingInputError
 from .arm_requirements import NOT_DERIVED, ArmNumbers, arm_numbers, derive_requirements
 from .requirements import RequirementSet, load_requirements, parse_tables
 
-__all__ = ["ArmCampaign", "FailureSet", "arm_requirement_set", "failure_sets", "run_arm_verify", "arm_cli_main"]
+__all__ = [
+    "ArmCampaign",
+    "FailureSet",
+    "arm_requirement_set",
+    "check_arm_options",
+    "failure_sets",
+    "resolve_arm",
+    "run_arm_verify",
+    "arm_cli_main",
+]
 
 
 @dataclass(frozen=True)
@@ -214,17 +223,11 @@ def run_arm_verify(
     return ArmCampaign(arm, fsets, derived, excluded, camp)
 
 
-def arm_cli_main(o) -> int:
-    """``freeswing verify --model ARM`` or ``--fmu-dir DIR`` (options already parsed by verify)."""
-    import shlex
-
-    from .runners import CosimRunner
-    from .verify import _check_out
-
+def check_arm_options(o) -> None:
+    """The arm options' bad input, before anything is built or written (``freeswing verify`` and
+    ``freeswing falsify``): ``--model`` with ``--fmu-dir``, a folder without the FMUs,
+    ``--end-effector`` with ``--fmu-dir``, a negative ``--seed``, ``--workers`` below 1."""
     model, fmu_dir = getattr(o, "model", None), getattr(o, "fmu_dir", None)
-    for flag, attr in (("--full", "full"), ("--resume", "resume"), ("--scheduler", "scheduler"), ("--map", "map")):
-        if getattr(o, attr, None):
-            raise FreeswingInputError(f"{flag}: not with --model/--fmu-dir (another arm: the fixed-sample campaign)")
     if model and fmu_dir:
         raise FreeswingInputError("--model and --fmu-dir: give one (the arm's file, or the folder built for it)")
     if fmu_dir and not (Path(fmu_dir) / "FreeFloatingManipulator.fmu").is_file():
@@ -239,6 +242,51 @@ def arm_cli_main(o) -> int:
         raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
     if fmu_dir and getattr(o, "end_effector", None):
         raise FreeswingInputError("--end-effector: only with --model ARM (the folder's arm is built)")
+
+
+def resolve_arm(o, build: bool = True) -> tuple:
+    """The arm of ``--model`` / ``--fmu-dir`` and the folder of its FMUs (:func:`check_arm_options` ran).
+
+    Parameters
+    ----------
+    o : argparse.Namespace
+    build : bool
+        ``--model``: build the arm's FMUs (or take them from the build cache) and read the arm from
+        the build folder, as ``freeswing verify --model`` runs it; False: read the arm from the file
+        and build nothing (the folder is then None).
+
+    Returns
+    -------
+    (ArmNumbers, str or None)
+    """
+    model, fmu_dir = getattr(o, "model", None), getattr(o, "fmu_dir", None)
+    if model:
+        from ..fmu.arm_build import arm_build
+
+        spec = arm_build(model, getattr(o, "end_effector", None))  # bad input before anything is written
+        if not build:
+            return arm_numbers(str(model), "--model"), None
+        from ..fmu.build import build_fmus
+
+        fmu_dir = str(build_fmus(progress=sys.stderr.isatty(), arm=spec).directory)
+        return arm_numbers(fmu_dir, "--model"), fmu_dir
+    return arm_numbers(str(fmu_dir), "--fmu-dir"), str(fmu_dir)
+
+
+def arm_cli_main(o) -> int:
+    """``freeswing verify --model ARM`` or ``--fmu-dir DIR`` (options already parsed by verify)."""
+    import shlex
+
+    from .runners import CosimRunner
+    from .verify import _check_out
+
+    model = getattr(o, "model", None)
+    for flag, attr in (("--full", "full"), ("--resume", "resume"), ("--scheduler", "scheduler"), ("--map", "map")):
+        if getattr(o, attr, None):
+            raise FreeswingInputError(f"{flag}: not with --model/--fmu-dir (another arm: the fixed-sample campaign)")
+    check_arm_options(o)
+    seed = int(getattr(o, "seed", 0) or 0)
+    workers = getattr(o, "workers", None)
     out = Path(getattr(o, "out", None) or "out/verify-arm")
     _check_out(out)
     reqs = load_requirements(getattr(o, "requirements", None))
@@ -246,13 +294,7 @@ def arm_cli_main(o) -> int:
         if uid not in reqs or uid in NOT_DERIVED:
             allowed = ", ".join(u for u in reqs.uids if u not in NOT_DERIVED)
             raise FreeswingInputError(f"--only {uid}: not a requirement derived for another arm; allowed: {allowed}")
-    if model:
-        from ..fmu.arm_build import arm_build
-        from ..fmu.build import build_fmus
-
-        build = arm_build(model, getattr(o, "end_effector", None))  # bad input before anything is written
-        fmu_dir = str(build_fmus(progress=sys.stderr.isatty(), arm=build).directory)
-    arm = arm_numbers(str(fmu_dir), "--fmu-dir" if not model else "--model")
+    arm, fmu_dir = resolve_arm(o)
     argv = ["freeswing", "verify", "--model" if model else "--fmu-dir", str(model or fmu_dir), "--out", str(out)]
     if seed:
         argv += ["--seed", str(seed)]
