@@ -52,6 +52,7 @@ __all__ = [
     "arm_numbers",
     "derive_requirements",
     "derived_set",
+    "file_point",
     "obs_bound",
     "ssrms_numbers",
 ]
@@ -152,7 +153,7 @@ def arm_numbers(model_file: str, where: str = "--model") -> ArmNumbers:
     ieff = arm_i_eff(arm.model_file, "truth", q0=[math.radians(x) for x in q0])
     d = build.drives
     return ArmNumbers(
-        name=Path(arm.model_file).stem,
+        name=Path(model_file).stem if Path(model_file).is_file() else Path(arm.model_file).stem,
         model_file=str(model_file),
         joint_names=tuple(arm.joint_names),
         q0_deg=q0,
@@ -232,6 +233,32 @@ def _rescale_amplitude(t: dict, arm: ArmNumbers) -> None:
         if "dist_amplitude_Nm" in p:
             p["dist_rating_fraction"] = p.pop("dist_amplitude_Nm") / SSRMS_RATING_NM
     sc.setdefault("profile", {})["rating_Nm"] = list(arm.torque_rating_Nm)
+
+
+def file_point(point: dict, arm: ArmNumbers) -> dict:
+    """An envelope point of a requirement derived for ``arm`` in the units of the requirement file
+    (the SSRMS's): the inverse of the amplitude rescaling (:func:`_rescale_amplitude`), so a
+    ``pinned`` line written with it derives back to ``point`` on ``arm``. Every other dimension
+    (accelerations, fractions, percentages, Hz) is the same number in both.
+
+    Parameters
+    ----------
+    point : dict
+        Envelope dimension -> value, at the arm's numbers.
+    arm : ArmNumbers
+
+    Returns
+    -------
+    dict
+        ``dist_rating_fraction`` f -> ``dist_amplitude_Nm`` = f x 2332 N.m; a ``dist_amplitude_Nm``
+        of an arm with one rating R -> x 2332 / R; the rest unchanged.
+    """
+    out = dict(point)
+    if "dist_rating_fraction" in out:
+        out["dist_amplitude_Nm"] = out.pop("dist_rating_fraction") * SSRMS_RATING_NM
+    elif "dist_amplitude_Nm" in out and len(set(arm.torque_rating_Nm)) == 1:
+        out["dist_amplitude_Nm"] = out["dist_amplitude_Nm"] * SSRMS_RATING_NM / arm.torque_rating_Nm[0]
+    return out
 
 
 def _derive_table(t: dict, arm: ArmNumbers, failed) -> None:

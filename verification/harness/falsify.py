@@ -76,6 +76,7 @@ __all__ = [
     "scale_disturbance",
     "write_falsification",
     "add_arguments",
+    "run_cli",
     "FALSIFY_SCHEMA",
     "MIN_POPULATION",
     "MIN_BISECTION",
@@ -437,6 +438,8 @@ def _reference(req: Requirement, worst: FalsifyRun, ev: _Evaluator):
     sc, _ = ev.scenarios(worst.point, worst.task, worst.controller, None, "ref")
     if not (_is_zero(sc.dist_amplitude) and _is_zero(sc.dist_bias)):
         return (sc.dist_amplitude, sc.dist_bias), True, "the worst case's disturbance (amplitude and bias)"
+    assert req.plan is not None
+    profile = req.plan.profile
     if "dist_amplitude_Nm" in req.envelope and req.envelope["dist_amplitude_Nm"][1] > 0:
         a = float(req.envelope["dist_amplitude_Nm"][1])
         return (
@@ -444,9 +447,13 @@ def _reference(req: Requirement, worst: FalsifyRun, ev: _Evaluator):
             False,
             (f"the worst case has no disturbance: scaled from the envelope's largest amplitude {a:g} N.m"),
         )
+    if req.envelope.get("dist_rating_fraction", (0.0, 0.0))[1] > 0 and "rating_Nm" in profile:
+        f = float(req.envelope["dist_rating_fraction"][1])
+        amp = tuple(f * r for r in profile["rating_Nm"])
+        return (amp, 0.0), False, f"the worst case has no disturbance: scaled from {f:g} x each joint's rating"
     if req.envelope.get("dist_accel_radps2", (0.0, 0.0))[1] > 0:
         a = float(req.envelope["dist_accel_radps2"][1])
-        amp = tuple(a * i for i in I_EFF_KGM2)
+        amp = tuple(a * i for i in profile.get("i_eff_kgm2", I_EFF_KGM2))  # the arm's I_eff (docs/arms.md)
         return (amp, 0.0), False, f"the worst case has no disturbance: scaled from a = {a:g} rad/s^2 x I_eff"
     return None, False, "no disturbance to scale (the worst case has none and the envelope allows none)"
 
@@ -661,15 +668,12 @@ def evidence(
     rq = f" --requirements {shlex.quote(str(requirements_dir))}" if requirements_dir else ""
     over = dict(res.extra.get("params_override") or {})
     pq = "".join(f" --param {k}={v!r}" for k, v in sorted(over.items()))
+    cmd = res.extra.get("command") or {}
     reproduce = {
-        "falsify": f"freeswing falsify {req.uid} --budget {res.plan.budget} --seed {res.seed}{rq}{pq} "
-        f"--out {shlex.quote(str(out_dir))}",
-        "replay_worst": f"freeswing replay {req.uid} {shlex.quote(str(out_dir / worst_file))}{rq}"
-        if res.worst
-        else None,
-        "replay_critical": (f"freeswing replay {req.uid} {shlex.quote(str(out_dir / crit_file))}{rq}")
-        if crit_file
-        else None,
+        "falsify": f"freeswing falsify {cmd.get('uid', req.uid)}{cmd.get('args', '')} --budget {res.plan.budget} "
+        f"--seed {res.seed}{rq}{pq} --out {shlex.quote(str(out_dir))}",
+        "replay_worst": _rerun_line(res, out_dir / worst_file, rq) if res.worst else None,
+        "replay_critical": _rerun_line(res, out_dir / crit_file, rq) if crit_file else None,
     }
     prov = provenance(fmu_dir, res.seed, False, runner_name)
     prov["mode"] = "falsify"
@@ -729,12 +733,22 @@ def evidence(
         "alpha_lo": a.get("alpha_lo"),
         "alpha_hi": a.get("alpha_hi"),
         "alpha": dict(a, critical_scenario_file=crit_file),
-        "pin": _pin(req, w, res.seed) if w else None,
+        "pin": (res.extra.get("pin") or _pin(req, w, res.seed)) if w else None,
         "reproduce": reproduce,
+        **({"arm": res.extra["arm"]} if res.extra.get("arm") else {}),
         "log": [r.to_dict() for r in res.runs],
         "provenance": prov,
         "generated_at": generated_at or _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     }
+
+
+def _rerun_line(res: FalsifyResult, path: Path, rq: str) -> str:
+    """The command that re-runs one written scenario: ``freeswing replay`` (its verdict) on the
+    SSRMS; ``res.extra["rerun"]`` (a format string with ``{file}``) on another arm."""
+    fmt = res.extra.get("rerun")
+    if fmt:
+        return fmt.format(file=shlex.quote(str(path)))
+    return f"freeswing replay {res.req.uid} {shlex.quote(str(path))}{rq}"
 
 
 def write_falsification(
@@ -754,7 +768,7 @@ def write_falsification(
         head = (
             f"{uid}: worst case of `freeswing falsify` (seed {res.seed}, budget {res.plan.budget}): "
             f"robustness {w.robustness!r} {res.req.criterion.unit}, {w.verdict}\n"
-            f"replay: freeswing replay {uid} {out / f'{uid}-worst.toml'}{rq}"
+            f"replay: {_rerun_line(res, out / f'{uid}-worst.toml', rq)}"
         )
         atomic.write_text(out / f"{uid}-worst.toml", toml_dumps(res.worst_scenario, header=head))
     if res.critical_scenario:
@@ -762,7 +776,7 @@ def write_falsification(
         head = (
             f"{uid}: the worst case with its disturbance scaled by alpha_hi = {a['alpha_hi']!r} "
             f"(alpha* in [{a['alpha_lo']!r}, {a['alpha_hi']!r}]), robustness {a.get('robustness_hi')!r}\n"
-            f"replay: freeswing replay {uid} {out / f'{uid}-critical.toml'}{rq}"
+            f"replay: {_rerun_line(res, out / f'{uid}-critical.toml', rq)}"
         )
         atomic.write_text(out / f"{uid}-critical.toml", toml_dumps(res.critical_scenario, header=head))
     path = out / f"{uid}.json"
@@ -777,7 +791,9 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--budget", type=int, default=40, help="simulation budget (default: 40)")
     p.add_argument("--seed", type=int, default=0, help="search seed (default: 0)")
     p.add_argument("--requirements", default=None, help="requirements directory (default: the project's requirements/)")
-    p.add_argument("--out", default="out/falsify", help="evidence directory (default: out/falsify)")
+    p.add_argument(
+        "--out", default=None, help="evidence directory (default: out/falsify; out/falsify/ARM for another arm)"
+    )
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT (extra 'cluster')")
     p.add_argument(
@@ -786,6 +802,23 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         default=None,
         metavar="NAME=VALUE",
         help="controller parameter set on every run, e.g. observer_gain=0 (repeatable)",
+    )
+    p.add_argument(
+        "--model", default=None, metavar="ARM", help="falsify on another arm: ARM.urdf or ARM.xml, built into its FMUs"
+    )
+    p.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
+    p.add_argument(
+        "--fmu-dir",
+        dest="fmu_dir",
+        default=None,
+        metavar="DIR",
+        help="falsify on the arm of a `freeswing build --model` folder",
+    )
+    p.add_argument(
+        "--failed",
+        default=None,
+        metavar="J,J",
+        help="--model/--fmu-dir: the failed joints of task 1, by number or name (default: the arm's n-3, n-1)",
     )
     return p
 
@@ -817,6 +850,13 @@ def cli_main(args=None, *, runner=None, extra_runners=None, executor=None) -> in
         Unknown REQ-ID, a budget that is too small, bad options: exit code 2 at the CLI.
     """
     o = _options(args)
+    if getattr(o, "model", None) or getattr(o, "fmu_dir", None):
+        raise FreeswingInputError(
+            "--model/--fmu-dir: run through `freeswing falsify` (verification.harness.arm_falsify.arm_falsify_main)"
+        )
+    for flag, attr in (("--failed", "failed"), ("--end-effector", "end_effector")):
+        if getattr(o, attr, None):
+            raise FreeswingInputError(f"{flag}: only with --model ARM or --fmu-dir DIR (another arm)")
     uid = o.req_id
     seed = int(getattr(o, "seed", 0) or 0)
     if seed < 0:
@@ -843,32 +883,87 @@ def cli_main(args=None, *, runner=None, extra_runners=None, executor=None) -> in
 
         fmu_dir = build_fmus(progress=sys.stderr.isatty()).directory
         runner, runner_name = CosimRunner(fmu_dir), "cosim"
+    return run_cli(
+        req,
+        plan,
+        runner,
+        seed=seed,
+        out=out,
+        workers=workers,
+        scheduler=getattr(o, "scheduler", None),
+        requirements_dir=req_dir,
+        fmu_dir=fmu_dir,
+        runner_name=runner_name,
+        extra={"params_override": override},
+        extra_runners=extra_runners,
+        executor=executor,
+    )
+
+
+def run_cli(
+    req: Requirement,
+    plan: BudgetPlan,
+    runner,
+    *,
+    seed: int,
+    out: Path,
+    workers=None,
+    scheduler=None,
+    requirements_dir=None,
+    fmu_dir=None,
+    runner_name="cosim",
+    extra=None,
+    extra_runners=None,
+    executor=None,
+    label: str = "",
+    pin=None,
+) -> int:
+    """Run a checked falsification, write its evidence and print the summary (the SSRMS's
+    ``cli_main`` and another arm's, :mod:`.arm_falsify`).
+
+    Parameters
+    ----------
+    req : Requirement
+        Checked (criterion, scenarios); ``plan`` its :func:`plan_budget`.
+    extra : dict, optional
+        Recorded in the evidence (``params_override``; ``command``: {uid, args} of the reproduce
+        line; ``rerun``: the format of the re-run line; ``arm``: the arm and its failure set).
+    label : str
+        Printed after the uid (the arm and the failure set).
+    pin : callable(FalsifyRun) -> dict, optional
+        The evidence's ``pin`` of the worst case (default: :func:`_pin`).
+    """
+    uid = req.uid
+    head = f"freeswing falsify {uid}{label}"
 
     def progress(msg):
-        print(f"freeswing falsify {uid}: {msg}", file=sys.stderr, flush=True)
+        print(f"{head}: {msg}", file=sys.stderr, flush=True)
 
     print(
-        f"freeswing falsify {uid}: budget {plan.budget} runs: search {plan.population} x {plan.generations + 1} "
+        f"{head}: budget {plan.budget} runs: search {plan.population} x {plan.generations + 1} "
         f"points x {plan.runs_per_point} runs, bisection up to {plan.bisection} x {plan.runs_per_eval}",
         file=sys.stderr,
         flush=True,
     )
+    budget = plan.budget
     if executor is not None:
         res = falsify(
             req, runner, budget=budget, seed=seed, executor=executor, extra_runners=extra_runners, progress=progress
         )
     else:
-        with make_executor(workers, getattr(o, "scheduler", None)) as ex:
+        with make_executor(workers, scheduler) as ex:
             res = falsify(
                 req, runner, budget=budget, seed=seed, executor=ex, extra_runners=extra_runners, progress=progress
             )
-    res.extra["params_override"] = override
-    path = write_falsification(res, out, requirements_dir=req_dir, fmu_dir=fmu_dir, runner_name=runner_name)
+    res.extra.update(extra or {})
+    if pin is not None and res.worst is not None:
+        res.extra["pin"] = pin(res.worst)
+    path = write_falsification(res, out, requirements_dir=requirements_dir, fmu_dir=fmu_dir, runner_name=runner_name)
     a = res.alpha
     w = res.worst
     assert req.criterion is not None  # _check_requirement ran
     unit = req.criterion.unit
-    print(f"{uid}: {res.sims} runs of budget {plan.budget} in {res.wall_s:.1f} s")
+    print(f"{uid}{label}: {res.sims} runs of budget {plan.budget} in {res.wall_s:.1f} s")
     if w is not None:
         print(
             f"  worst robustness {_fmt(w.robustness)} {unit} ({w.verdict}) at "
