@@ -16,7 +16,7 @@ from ..trace import Trace
 from .fmi import resolve_fmus
 from .master import run_cosim
 
-__all__ = ["cli_main", "summarize"]
+__all__ = ["arm_fmus", "cli_main", "summarize"]
 
 
 def cli_main(args) -> int:
@@ -47,7 +47,8 @@ def cli_main(args) -> int:
     sc = load_scenario(args.scenario)
     feas = check_feasible(sc, args.scenario)
     out = Path(getattr(args, "out", None) or "out/simulate")
-    fmus = resolve_fmus(getattr(args, "fmu_dir", None))
+    fmu_dir = getattr(args, "fmu_dir", None)
+    fmus = resolve_fmus(fmu_dir) if fmu_dir or not sc.model_file else arm_fmus(args.scenario, sc)
     console = Console(stderr=True)
     # on a terminal only, and cleared when it stops: no partial line before an error message
     with Progress(
@@ -77,6 +78,42 @@ def cli_main(args) -> int:
         f"{summary['peak_abs_torque_Nm']:.4g} N.m; wall {trace.meta['wall_s']:.1f} s -> {out}"
     )
     return 0 if trace.meta["status"] == "ok" else EXIT_DIVERGED
+
+
+def arm_fmus(path, sc: Scenario) -> tuple:
+    """The FMUs of the arm a scenario's ``model_file`` names, when no ``--fmu-dir`` is given: the
+    default build for a bundled model, the folder's own for a ``freeswing build --model`` folder,
+    else those ``freeswing build --model`` builds for the file as written (taken from the build
+    cache when built before; docs/arms.md).
+
+    Parameters
+    ----------
+    path : str or Path
+        The scenario file (its ``model_file`` as written: a URDF resolves to a cached MJCF).
+    sc : Scenario
+        The scenario loaded from it.
+
+    Returns
+    -------
+    (Path, Path)
+        The plant and controller FMUs.
+    """
+    import tomllib
+
+    from plant._vendor.arm import MODELS_DIR
+
+    from ..fmu.arm_build import arm_build
+    from ..fmu.build import PLANT_FMU, build_fmus
+
+    folder = Path(sc.model_file).parent
+    if folder.resolve() == Path(MODELS_DIR).resolve():  # a bundled model: the default build's
+        return resolve_fmus(None)
+    if (folder / PLANT_FMU).is_file():
+        return resolve_fmus(folder)
+    with open(path, "rb") as f:
+        source = tomllib.load(f).get("model_file") or sc.model_file
+    res = build_fmus(progress=sys.stderr.isatty(), arm=arm_build(source))
+    return res.plant, res.controller
 
 
 def check_feasible(sc: Scenario, where) -> dict:
