@@ -189,3 +189,31 @@ def test_a_scenario_names_the_build_folder_and_the_joints(builds, name):
     for field in ("body_mass", "body_inertia", "body_pos", "jnt_axis", "qpos0"):
         assert np.allclose(getattr(a, field), getattr(b, field), rtol=1e-12, atol=1e-12), field
     assert (direct.armature, direct.gear_ratio) == (sc.armature, sc.gear_ratio)
+
+
+@pytest.mark.slow
+def test_simulate_without_fmu_dir_runs_on_the_fmus_built_for_the_scenarios_urdf(builds, tmp_path):
+    """`model_file` = the URDF itself and no --fmu-dir: simulate runs the FMUs `freeswing build
+    --model` builds for that URDF (here from the build cache the fixture filled), not the SSRMS's."""
+    import hashlib
+
+    path, n, failed, _ = ARMS["shuttle_rms6"]
+    toml = tmp_path / "urdf.toml"
+    toml.write_text(
+        f'name = "urdf"\ntask = 1\ncontroller = "AFTSMC"\nmodel_file = "{path.as_posix()}"\nduration_s = 1.0\n'
+    )
+    out = tmp_path / "sim"
+    res = subprocess.run(
+        [sys.executable, "-c", "import sys; from verification import cli; sys.exit(cli.main(sys.argv[1:]))"]
+        + ["simulate", str(toml), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["scenario_dict"]["failed_joints"] == list(failed)
+    built = builds["shuttle_rms6"][0]
+    for key, fmu in (("plant", PLANT_FMU), ("controller", CONTROLLER_FMU)):
+        assert s["fmu_sha256"][key] == hashlib.sha256((built / fmu).read_bytes()).hexdigest()
+    assert len(_trace(out / "trace.csv")["q[6]"]) > 1 and "q[7]" not in _trace(out / "trace.csv")
