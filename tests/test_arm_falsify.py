@@ -3,8 +3,8 @@
 On the Shuttle RMS arm (models/shuttle_rms6.urdf, 6 joints, its default task-1 set {3, 5}):
 
 * a tiny budget (9 runs, the in-process loop) gives a worst case whose robustness is that of
-  re-running its written scenario under the derived criterion, and a violation exactly when it is
-  negative;
+  re-running its written scenario under the derived criterion (the evidence's own ``freeswing
+  replay ... --model`` line), and a violation exactly when it is negative;
 * the search draws its disturbances from the derived envelope: a x the arm's I_eff plus f x each
   joint's rating (not the SSRMS's I_eff), on the arm's model with the set's failed joints
   (a recording runner: the search's scenarios, without simulating them);
@@ -13,6 +13,8 @@ On the Shuttle RMS arm (models/shuttle_rms6.urdf, 6 joints, its default task-1 s
 
 import json
 import math
+import re
+import shlex
 from pathlib import Path
 
 import pytest
@@ -22,7 +24,6 @@ from verification import cli
 from verification.harness.arm_falsify import arm_falsify_main, arm_requirement, parse_failed
 from verification.harness.arm_requirements import arm_numbers, file_point
 from verification.harness.arm_verify import FailureSet
-from verification.harness.campaign import Evaluation, Unit, run_unit
 from verification.harness.executors import SerialExecutor
 from verification.harness.requirements import I_EFF_KGM2, load_requirements
 from verification.harness.runners import InprocessRunner
@@ -42,7 +43,7 @@ def _rob(x):
     return {"inf": math.inf, "-inf": -math.inf}.get(x, x) if isinstance(x, str) else x
 
 
-def test_a_tiny_budget_on_the_shuttle_arm_agrees_with_a_rerun_of_its_worst_point(tmp_path, shuttle):
+def test_a_tiny_budget_on_the_shuttle_arm_agrees_with_a_rerun_of_its_worst_point(tmp_path, shuttle, capsys):
     """CTL-CONV-002 (the sliding variable's reaching bound: a monitor of one short window), 9 runs."""
     out = tmp_path / "f"
     argv = ["CTL-CONV-002", "--model", str(SHUTTLE), "--budget", "9", "--seed", "3", "--out", str(out)]
@@ -52,18 +53,22 @@ def test_a_tiny_budget_on_the_shuttle_arm_agrees_with_a_rerun_of_its_worst_point
     assert ev["arm"]["name"] == "shuttle_rms6" and ev["arm"]["failed_joints"] == [3, 5]
     assert ev["arm"]["failed_names"] == ["elbow_pitch", "wrist_yaw"]
     assert f"--model {SHUTTLE} --failed 3,5 --budget 9 --seed 3" in ev["reproduce"]["falsify"]
-    # the worst point re-run from its written scenario under the derived criterion
+    # the worst point re-run from its written scenario under the derived criterion, by the evidence's own line
     sc = load_scenario(out / f"CTL-CONV-002-{KEY}-worst.toml")
     assert sc.failed_joints == (3, 5) and sc.n == 6
-    reqs = load_requirements()
-    req = arm_requirement(reqs, shuttle, "CTL-CONV-002", FailureSet(1, (3, 5)))
-    assert ev["criterion"]["formula"] == req.criterion.formula and ev["fingerprint"] == req.fingerprint
-    unit = Unit("rerun", sc, (), [Evaluation(req.uid, "rerun", 0, sc.task, sc.controller, (), sc.seed)])
-    again = run_unit(unit, {"main": InprocessRunner()}, {req.uid: req.criterion})["results"][0]
+    line = shlex.split(ev["reproduce"]["replay_worst"])
+    assert line[:2] == ["freeswing", "replay"] and "--model" in line
+    capsys.readouterr()
+    assert cli.main(line[1:] + ["--inprocess"]) == 0
+    said = capsys.readouterr().out.strip().splitlines()[-1]
+    m = re.fullmatch(rf"CTL-CONV-002-{KEY} on shuttle_rms6: (\w+) robustness (\S+) (.*)", said)
+    assert m, said
     worst = _rob(ev["worst_robustness"])
-    assert _rob(again["robustness"]) == worst
-    assert ev["violation_found"] is (worst < 0) and again["verdict"] == ev["worst_verdict"]
+    assert float(m[2]) == worst and m[1] == ev["worst_verdict"]
+    assert math.isfinite(worst) and ev["violation_found"] is (worst < 0)
     assert min(_rob(r["robustness"]) for r in ev["log"] if r["phase"] == "search") == worst
+    req = arm_requirement(load_requirements(), shuttle, "CTL-CONV-002", FailureSet(1, (3, 5)))
+    assert ev["criterion"]["formula"] == req.criterion.formula and ev["fingerprint"] == req.fingerprint
     assert ev["pin"]["point"] == ev["worst"]["point"] and ev["pin"]["failure_set"] == KEY
 
 
@@ -158,3 +163,12 @@ def test_bad_requirement_or_arm_is_one_line(tmp_path, capsys, argv, says):
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1 and says in err, err
     assert not out.exists()
+
+
+def test_replay_on_an_arm_rejects_a_scenario_of_another_arm(tmp_path, capsys):
+    toml = tmp_path / "ssrms.toml"
+    toml.write_text('name = "s"\ntask = 1\ncontroller = "AFTSMC"\nduration_s = 1.0\n')  # the bundled SSRMS
+    rc = cli.main(["replay", "CTL-TRQ-001", str(toml), "--model", str(SHUTTLE), "--inprocess"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+    assert "a scenario of 7 joints; allowed: one of the 6-joint arm shuttle_rms6" in err

@@ -104,8 +104,9 @@ def main(argv=None) -> int:
     module, func = _COMMANDS[args.command]
     if args.command == "verify" and (getattr(args, "model", None) or getattr(args, "fmu_dir", None)):
         module, func = "verification.harness.arm_verify", "arm_cli_main"  # another arm (docs/arms.md)
-    if args.command == "falsify" and (getattr(args, "model", None) or getattr(args, "fmu_dir", None)):
-        module, func = "verification.harness.arm_falsify", "arm_falsify_main"  # another arm (docs/arms.md)
+    if args.command in ("falsify", "replay") and (getattr(args, "model", None) or getattr(args, "fmu_dir", None)):
+        module = "verification.harness.arm_falsify"  # another arm (docs/arms.md)
+        func = "arm_falsify_main" if args.command == "falsify" else "arm_replay_main"
     try:
         fn = getattr(importlib.import_module(module), func)
         rc = fn(args)

@@ -30,7 +30,7 @@ from .arm_requirements import NOT_DERIVED, ArmNumbers, derive_requirements, file
 from .arm_verify import FailureSet, candidate_sets, check_arm_options, failure_sets, resolve_arm
 from .requirements import Requirement, RequirementSet, load_requirements, parse_tables
 
-__all__ = ["arm_failure_set", "arm_falsify_main", "arm_requirement", "parse_failed"]
+__all__ = ["arm_failure_set", "arm_falsify_main", "arm_replay_main", "arm_requirement", "parse_failed"]
 
 #: the task falsified on another arm (task 2 is infeasible on the arms in models/: docs/arms.md)
 TASK = 1
@@ -214,9 +214,8 @@ def arm_falsify_main(o, *, runner=None, executor=None, extra_runners=None) -> in
         runner, runner_name = CosimRunner(fmu_dir), "cosim"
     flag = "--model" if model else "--fmu-dir"
     ee = getattr(o, "end_effector", None)
-    args = f" {flag} {shlex.quote(source)}" + (f" --end-effector {shlex.quote(ee)}" if ee else "")
-    args += f" --failed {','.join(map(str, fs.failed))}"
-    fd = f" --fmu-dir {shlex.quote(str(fmu_dir))}" if fmu_dir else ""
+    arm_args = f" {flag} {shlex.quote(source)}" + (f" --end-effector {shlex.quote(ee)}" if ee else "")
+    rq = f" --requirements {shlex.quote(str(req_dir))}" if req_dir else ""
     assert req.criterion is not None
     return fz.run_cli(
         req,
@@ -230,8 +229,8 @@ def arm_falsify_main(o, *, runner=None, executor=None, extra_runners=None) -> in
         runner_name=runner_name,
         extra={
             "params_override": override,
-            "command": {"uid": uid, "args": args},
-            "rerun": "freeswing simulate {file}" + fd,
+            "command": {"uid": uid, "args": f"{arm_args} --failed {','.join(map(str, fs.failed))}"},
+            "rerun": f"freeswing replay {uid} {{file}}{arm_args}{rq}",
             "arm": _arm_record(arm, fs, fmu_dir, source),
         },
         extra_runners=extra_runners,
@@ -239,3 +238,38 @@ def arm_falsify_main(o, *, runner=None, executor=None, extra_runners=None) -> in
         label=f" on {arm.name} (failed: {', '.join(arm.joint_names[j - 1] for j in fs.failed)})",
         pin=_pin_for(uid, arm, fs, seed, req.criterion.unit),
     )
+
+
+def arm_replay_main(a) -> int:
+    """``freeswing replay UID FILE --model ARM | --fmu-dir DIR [--inprocess]``: one scenario file
+    (falsify's ``-worst.toml`` on that arm) judged by UID derived for the arm on the file's own task
+    and failed joints; UID with or without the set's suffix (``CTL-TRQ-001`` or ``CTL-TRQ-001-T1-F3-F5``).
+
+    Raises
+    ------
+    FreeswingInputError
+        Bad options (as verify's), a uid not derived for the arm, a scenario of another arm.
+    """
+    from ..scenario import load_scenario
+    from .runners import CosimRunner, InprocessRunner
+    from .verify import replay_requirement
+
+    check_arm_options(a)
+    sc = load_scenario(a.scenario)
+    reqs = load_requirements(getattr(a, "requirements", None))
+    inprocess = bool(getattr(a, "inprocess", False))
+    arm, fmu_dir = resolve_arm(a, build=not inprocess)
+    if sc.n != arm.n:
+        raise FreeswingInputError(
+            f"{a.scenario}: a scenario of {sc.n} joints; allowed: one of the {arm.n}-joint arm {arm.name}"
+        )
+    fs = FailureSet(sc.task, tuple(sc.failed_joints))
+    uid = str(a.uid).removesuffix(f"-{fs.key}")
+    req = arm_requirement(reqs, arm, uid, fs)
+    runner = InprocessRunner() if inprocess else CosimRunner(fmu_dir)
+    mr = replay_requirement(req, a.scenario, runner=runner)
+    print(
+        f"{req.uid} on {arm.name}: {mr.verdict} robustness {mr.robustness!r} {mr.unit}"
+        + (f" ({mr.reason})" if mr.reason else "")
+    )
+    return 0

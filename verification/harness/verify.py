@@ -46,7 +46,16 @@ from .report import write_report
 from .requirements import load_requirements
 from .runners import CosimRunner, InprocessRunner
 
-__all__ = ["cli_main", "run_verify", "replay", "add_arguments", "add_replay_arguments", "replay_cli_main", "main"]
+__all__ = [
+    "replay_requirement",
+    "cli_main",
+    "run_verify",
+    "replay",
+    "add_arguments",
+    "add_replay_arguments",
+    "replay_cli_main",
+    "main",
+]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -540,7 +549,13 @@ def replay(uid: str, scenario_path, requirements_dir=None, runner=None, extra_ru
     reqs = load_requirements(requirements_dir)
     if uid not in reqs:
         raise FreeswingInputError(f"replay: unknown requirement {uid!r}; allowed: {', '.join(reqs.uids)}")
-    req = reqs[uid]
+    return replay_requirement(reqs[uid], scenario_path, runner, extra_runners)
+
+
+def replay_requirement(req, scenario_path, runner=None, extra_runners=None) -> MonitorResult:
+    """Re-run a scenario file and evaluate the (validated) requirement ``req`` on it: :func:`replay`
+    for a requirement given as such (one derived for another arm: :mod:`.arm_falsify`)."""
+    uid = req.uid
     if req.criterion is None:
         raise FreeswingInputError(f"replay: requirement {uid} has no acceptance criterion of its own")
     sc = load_scenario(scenario_path)
@@ -573,11 +588,21 @@ def add_replay_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("scenario", help="counterexample (scenario) TOML file")
     p.add_argument("--requirements", default=None, help="requirements folder (default: the bundled one)")
     p.add_argument("--inprocess", action="store_true", help="run on the in-process loop instead of the FMUs")
+    p.add_argument(
+        "--model", default=None, metavar="ARM", help="UID derived for another arm: ARM.urdf or ARM.xml (docs/arms.md)"
+    )
+    p.add_argument(
+        "--fmu-dir", dest="fmu_dir", default=None, metavar="DIR", help="UID derived for the arm of this build folder"
+    )
     return p
 
 
 def replay_cli_main(a) -> int:
     """``freeswing replay UID FILE``: prints the verdict and robustness of one run."""
+    if getattr(a, "model", None) or getattr(a, "fmu_dir", None):
+        raise FreeswingInputError(
+            "--model/--fmu-dir: run through `freeswing replay` (verification.harness.arm_falsify.arm_replay_main)"
+        )
     mr = replay(a.uid, a.scenario, a.requirements, runner=InprocessRunner() if a.inprocess else None)
     print(f"{a.uid}: {mr.verdict} robustness {mr.robustness!r} {mr.unit}" + (f" ({mr.reason})" if mr.reason else ""))
     return 0
