@@ -159,7 +159,7 @@ def _pin_for(uid: str, arm: ArmNumbers, fs: FailureSet, seed: int, unit: str):
             "toml": toml_dumps({"pinned": [table]}).strip(),
             "note": (
                 f"{uid}'s [req.scenarios] pinned entry in the file's units: it derives back to this point "
-                f"on {arm.name} (and runs on every arm the file is derived for); robustness "
+                f"on {arm.name} (and runs on the SSRMS and on every arm derived from the file); robustness "
                 f"{run.robustness:.6g} {unit} on {fs.key}, seed {seed}"
             ),
         }

@@ -594,6 +594,7 @@ def add_replay_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument(
         "--fmu-dir", dest="fmu_dir", default=None, metavar="DIR", help="UID derived for the arm of this build folder"
     )
+    p.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
     return p
 
 
@@ -603,6 +604,8 @@ def replay_cli_main(a) -> int:
         raise FreeswingInputError(
             "--model/--fmu-dir: run through `freeswing replay` (verification.harness.arm_falsify.arm_replay_main)"
         )
+    if getattr(a, "end_effector", None):
+        raise FreeswingInputError("--end-effector: only with --model ARM")
     mr = replay(a.uid, a.scenario, a.requirements, runner=InprocessRunner() if a.inprocess else None)
     print(f"{a.uid}: {mr.verdict} robustness {mr.robustness!r} {mr.unit}" + (f" ({mr.reason})" if mr.reason else ""))
     return 0
