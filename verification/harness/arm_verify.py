@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FreeswingInputError
+from .arm_options import check_seed_and_workers
 from .arm_requirements import NOT_DERIVED, ArmNumbers, arm_numbers, derive_requirements
 from .requirements import RequirementSet, load_requirements, parse_tables
 
@@ -234,12 +235,7 @@ def check_arm_options(o) -> None:
         raise FreeswingInputError(
             f"--fmu-dir {fmu_dir}: no FreeFloatingManipulator.fmu; allowed: a 'freeswing build --model' folder"
         )
-    seed = int(getattr(o, "seed", 0) or 0)
-    if seed < 0:
-        raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
-    workers = getattr(o, "workers", None)
-    if workers is not None and workers < 1:
-        raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
+    check_seed_and_workers(o)
     if fmu_dir and getattr(o, "end_effector", None):
         raise FreeswingInputError("--end-effector: only with --model ARM (the folder's arm is built)")
 

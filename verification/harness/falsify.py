@@ -59,6 +59,7 @@ from .. import atomic
 from ..errors import FreeswingInputError
 from ..scenario import TASK_NAMES
 from .alpha import ALPHA_MAX, ALPHA_RTOL, bracket_alpha, scale_disturbance
+from .arm_options import add_arm_arguments, check_seed_and_workers
 from .campaign import Evaluation, Unit, run_unit, scenario_for, uid_key
 from .executors import make_executor
 from .monitors import INCONCLUSIVE
@@ -803,17 +804,7 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="controller parameter set on every run, e.g. observer_gain=0 (repeatable)",
     )
-    p.add_argument(
-        "--model", default=None, metavar="ARM", help="falsify on another arm: ARM.urdf or ARM.xml, built into its FMUs"
-    )
-    p.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
-    p.add_argument(
-        "--fmu-dir",
-        dest="fmu_dir",
-        default=None,
-        metavar="DIR",
-        help="falsify on the arm of a `freeswing build --model` folder",
-    )
+    add_arm_arguments(p, "falsify on")
     p.add_argument(
         "--failed",
         default=None,
@@ -858,12 +849,8 @@ def cli_main(args=None, *, runner=None, extra_runners=None, executor=None) -> in
         if getattr(o, attr, None):
             raise FreeswingInputError(f"{flag}: only with --model ARM or --fmu-dir DIR (another arm)")
     uid = o.req_id
-    seed = int(getattr(o, "seed", 0) or 0)
-    if seed < 0:
-        raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
+    seed = check_seed_and_workers(o)
     workers = getattr(o, "workers", None)
-    if workers is not None and workers < 1:
-        raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
     out = Path(getattr(o, "out", None) or "out/falsify")
     if out.exists() and not out.is_dir():
         raise FreeswingInputError(f"--out {out}: is a file; allowed: a directory (created if missing)")

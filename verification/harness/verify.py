@@ -38,6 +38,7 @@ from pathlib import Path
 
 from ..errors import FreeswingInputError
 from ..scenario import check_scenario, load_scenario
+from .arm_options import add_arm_arguments
 from .campaign import Evaluation, Unit, run_campaign, run_unit
 from .evidence import load_falsification, provenance
 from .executors import make_executor
@@ -95,17 +96,7 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         help="folder of a robustness map (map.json of `freeswing compare --map`) that judges the "
         "map's requirements (default: compare/ beside the report folder)",
     )
-    p.add_argument(
-        "--model", default=None, metavar="ARM", help="verify another arm: ARM.urdf or ARM.xml, built into its FMUs"
-    )
-    p.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
-    p.add_argument(
-        "--fmu-dir",
-        dest="fmu_dir",
-        default=None,
-        metavar="DIR",
-        help="verify the arm of a `freeswing build --model` folder",
-    )
+    add_arm_arguments(p, "verify")
     return p
 
 
