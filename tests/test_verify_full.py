@@ -409,3 +409,30 @@ def test_max_runs_too_small_names_the_largest_need():
     with pytest.raises(FreeswingInputError, match=r"--max-runs 41: below the 42 runs .* of the 1 test it"):
         build_tests(reqs, camps, max_runs=41)
     build_tests(reqs, camps, max_runs=42)  # enough for every test
+
+
+def test_the_evidence_names_the_code_that_ran_not_the_checkout_at_the_end(tmp_path, monkeypatch):
+    """A long campaign's checkout may move on while it runs: the provenance (git commit) in
+    claims.json and the ledger is read before the first run."""
+    import verification.harness.verify as V
+
+    state = {"commit": "start", "runs": 0}
+    real = V.provenance
+
+    def prov(*a, **k):
+        return {**real(*a, **k), "git_commit": state["commit"]}
+
+    def moving_runner(scenario):
+        state["runs"] += 1
+        state["commit"] = "moved"  # a commit lands in the checkout during the campaign
+        return fake_runner(scenario)
+
+    monkeypatch.setattr(V, "provenance", prov)
+    d = _reqdir(tmp_path)
+    argv = ["--full", "--requirements", str(d), "--max-runs", "100", "--workers", "1"]
+    assert cli_main(argv + ["--out", str(tmp_path / "full")], runner=moving_runner) == 0
+    assert state["runs"] > 0
+    doc = json.loads((tmp_path / "full" / "claims.json").read_text())
+    assert doc["provenance"]["git_commit"] == "start"
+    lines = [json.loads(x) for f in (tmp_path / "claims_ledger").glob("*.jsonl") for x in f.read_text().splitlines()]
+    assert lines and all(x["git_commit"] == "start" for x in lines)

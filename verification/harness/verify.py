@@ -498,6 +498,9 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
         from ..fmu.build import build_fmus
 
         fmu_runner = CosimRunner(build_fmus(progress=sys.stderr.isatty()).directory)
+    # the code that runs: read now (the checkout may move on while a long campaign runs)
+    prov = provenance(None, 0, False, runner_name)
+    prov["mode"] = "full"
     out.mkdir(parents=True, exist_ok=True)
     log = PartialLog(out / PARTIAL, header, keep)
     with make_executor(getattr(o, "workers", None), getattr(o, "scheduler", None)) as ex:
@@ -519,8 +522,6 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
             on_results=log,
             fmu_runner=fmu_runner,
         )
-    prov = provenance(None, 0, False, runner_name)
-    prov["mode"] = "full"
     fals = load_falsification(out.parent / "falsify", reqs)
     paths = write_full(out, res, provenance=prov, command=shlex.join(argv), reqs=reqs, falsification=fals)
     log.close()
