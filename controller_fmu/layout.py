@@ -5,8 +5,7 @@ per-channel rows of ``channel_params`` (``C_*``), the header of ``state`` (``S_*
 profile and mode codes, and the functions that place the variable-length parts: the ``out`` slices
 (:func:`out_layout`) and the offsets of the observer's, the applied estimate's, the rate filter's,
 the angle fusion's and the observer's momentum memory and the applied estimate's start-up phases in
-``state``. The arrays themselves are
-described in :mod:`controller_fmu.kernel`.
+``state``. The arrays themselves are described in :mod:`controller_fmu.kernel`.
 """
 
 from __future__ import annotations
