@@ -72,3 +72,28 @@ def test_no_rate_limit_no_rate_bound():
     f = task_feasibility(_sc((2, 5), params={"joint_rate_limit": 0.0, "reference_profile": "step"}))
     assert math.isnan(f.needed_s) and f.ok == (min(f.sigma_min) >= 0.05)
     assert np.isfinite(f.rate_ratio).all()
+
+
+@pytest.mark.parametrize("failed,late", [((4, 6), False), ((1, 4), True), ((4, 5), True), ((1, 7), False)])
+def test_the_controllers_planned_path_time_is_reported_beside_the_bounds(failed, late):
+    """Task 1's path as the controller plans it (kernel: v = margin limit / ||A0^+ d||_inf, duration
+    1 / v + t_a) from the task map at the start pose, against an independent computation; the sets
+    whose path ends after the deadline carry a note, not a failing bound (docs/arms.md measures them
+    failing CTL-CONV-001)."""
+    from controller_fmu import ControllerConfig, SwingFailureController
+    from controller_fmu.coupling import coupling_matrices
+
+    sc = _sc(failed)
+    f = task_feasibility(sc)
+    cfg = ControllerConfig(**sc.controller_kwargs())
+    ctrl = SwingFailureController(cfg)
+    z = np.zeros(3)
+    M, c = ctrl.nominal.update(np.asarray(sc.q0, float), np.zeros(7), (1.0, 0.0, 0.0, 0.0), z, z)
+    Jc, _ = coupling_matrices(M.copy(), c.copy(), ctrl.partition)
+    A0 = Jc[list(ctrl.partition.passive_rows()), :]
+    x = np.linalg.solve(A0 @ A0.T, np.full(2, math.radians(20.0)))  # A0^+ d = A0^T (A0 A0^T)^-1 d
+    expect = np.abs(A0.T @ x).max() / (cfg.rate_margin * cfg.joint_rate_limit) + cfg.path_accel_s
+    assert f.path_s == pytest.approx(expect, rel=1e-9)
+    assert f.ok and bool(f.notes()) == late and f.summary()["notes"] == f.notes()
+    if late:
+        assert f.path_s > f.deadline_s and "past the deadline" in f.notes()[0]

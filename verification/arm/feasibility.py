@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["DEADLINE_FACTOR", "PATH_POINTS", "Feasibility", "rate_ratio", "task_feasibility"]
+__all__ = ["DEADLINE_FACTOR", "PATH_POINTS", "Feasibility", "rate_ratio", "planned_path_s", "task_feasibility"]
 
 #: task 1's deadline in units of the passive motion over the joint-rate limit: 4, so that the
 #: SSRMS's 20 deg at 0.0698 rad/s gets CTL-CONV-001's 20 s (20 s x 0.0698 rad/s / 0.349 rad)
@@ -58,6 +58,7 @@ class Feasibility:
     needed_s: float = math.nan
     deadline_s: float = math.nan
     rate_limit: float = 0.0
+    path_s: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -82,6 +83,16 @@ class Feasibility:
             )
         return out
 
+    def notes(self) -> list:
+        """What the bounds admit but the controller's own path does not reach, as sentences (not a
+        failing bound): task 1's rate-limited path ending after the deadline."""
+        if self.task == 1 and self.path_s > self.deadline_s * (1.0 + 1e-9):
+            return [
+                f"the controller's rate-limited path takes {self.path_s:.1f} s, past the deadline "
+                f"{self.deadline_s:.1f} s: CTL-CONV-001 can hold only if the last of the path is within its tolerance"
+            ]
+        return []
+
     def summary(self) -> dict:
         """JSON-ready fields (the run's summary reports them)."""
         return {
@@ -91,8 +102,10 @@ class Feasibility:
             "rate_ratio_along_path": [round(float(r), 6) for r in self.rate_ratio],
             "needed_s": None if math.isnan(self.needed_s) else self.needed_s,
             "deadline_s": None if math.isnan(self.deadline_s) else self.deadline_s,
+            "path_s": None if math.isnan(self.path_s) else self.path_s,
             "feasible": self.ok,
             "problems": self.problems(),
+            "notes": self.notes(),
         }
 
 
@@ -134,6 +147,20 @@ def _task_map(ctrl, q):
     return Jc[rows, :]
 
 
+def planned_path_s(A0, d, limit: float, margin: float, accel_s: float) -> float:
+    """Duration of task 1's rate-limited path as the controller plans it at its first step, s: the
+    law's allocation ``x = A0^+ d`` of the passive motion ``d`` (rad; the undamped pseudo-inverse of
+    the task map at the start pose), cruise rate ``v = margin limit / ||x||_inf`` of the path
+    parameter, duration ``1 / v + accel_s`` and at least ``2 accel_s`` (controller_fmu/kernel.py).
+    The joint-rate servo can only make the real motion slower, where the coupling asks more rate
+    further along."""
+    x = np.linalg.pinv(np.asarray(A0, dtype=float)) @ np.asarray(d, dtype=float)
+    peak = float(np.abs(x).max())
+    if peak == 0.0:
+        return 0.0
+    return max(peak / (margin * limit) + accel_s, 2.0 * accel_s)
+
+
 def task_feasibility(scenario, points: int = PATH_POINTS) -> Feasibility:
     """Both bounds along ``scenario``'s planned path (a :class:`verification.scenario.Scenario`)."""
     from controller_fmu import ControllerConfig, SwingFailureController
@@ -170,7 +197,9 @@ def task_feasibility(scenario, points: int = PATH_POINTS) -> Feasibility:
         q[act] += 1.0 / steps * (np.linalg.pinv(_task_map(ctrl, qm)) @ d)
         q[pas[: dp.size]] += dp / steps
     lim = float(cfg.joint_rate_limit)
-    needed = deadline = math.nan
+    needed = deadline = path = math.nan
+    if lim > 0.0 and span > 0.0 and ctrl.task == 1 and cfg.reference_profile == "rate-limited":
+        path = planned_path_s(_task_map(ctrl, scenario.q0), d, lim, cfg.rate_margin, cfg.path_accel_s)
     if lim > 0.0 and span > 0.0:
         peak = _QUINTIC_PEAK if ctrl.task == 2 else 1.0
         needed = peak * max(rho) * span / lim
@@ -184,4 +213,5 @@ def task_feasibility(scenario, points: int = PATH_POINTS) -> Feasibility:
         needed_s=needed,
         deadline_s=deadline,
         rate_limit=lim,
+        path_s=path,
     )

@@ -171,7 +171,9 @@ def _write_sets(out: Path, arm: ArmNumbers, sets, excluded, verdicts) -> None:
     ]
     for r in rows:
         what = (
-            ", ".join(f"{u}: {v}" for u, v in sorted(r["verdicts"].items()))
+            "; ".join(
+                [", ".join(f"{u}: {v}" for u, v in sorted(r["verdicts"].items()))] + r["feasibility"].get("notes", [])
+            )
             if r["feasible"]
             else "; ".join(r["problems"])
         )
