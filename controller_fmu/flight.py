@@ -42,11 +42,17 @@ TORQUE_RATING_NM = 2332.0
 _HF_WINDOW = 0.05
 
 
+def _ramp_rule(rating: float, beta: float) -> float:
+    """``8 beta HF_max / W``, N.m/s rounded to 0.1: the slew whose ramp corner ``R W / 8`` is the
+    share ``beta`` of CTL-SMOOTH-001's bound HF_max (1 % of the joint torque ``rating``, N.m; W = 0.05 s)."""
+    return round(8.0 * beta * (0.01 * float(rating)) / _HF_WINDOW, 1)
+
+
 def estimate_rate_limit(rating: float) -> float:
     """:data:`ESTIMATE_RATE_LIMIT`'s rule at another joint torque rating (N.m): ``8 beta HF_max / W``
     with HF_max 1 % of the rating, beta = 1/2 and W = 0.05 s, N.m/s rounded to 0.1 (2332 N.m gives
     :data:`ESTIMATE_RATE_LIMIT`, 1865.6 N.m/s)."""
-    return round(8.0 * 0.5 * (0.01 * float(rating)) / _HF_WINDOW, 1)
+    return _ramp_rule(rating, 0.5)
 
 
 #: rate limit of the applied disturbance estimate, N.m/s: ``R = 8 beta HF_max / W`` with beta = 1/2
@@ -66,7 +72,7 @@ def estimate_startup_rate_limit(rating: float) -> float:
     """:data:`ESTIMATE_STARTUP_RATE_LIMIT`'s rule at another joint torque rating (N.m): ``8 beta_0
     HF_max / W`` with beta_0 = 1, HF_max 1 % of the rating and W = 0.05 s, N.m/s rounded to 0.1 (twice
     :func:`estimate_rate_limit`; 2332 N.m gives 3731.2 N.m/s)."""
-    return round(8.0 * 1.0 * (0.01 * float(rating)) / _HF_WINDOW, 1)
+    return _ramp_rule(rating, 1.0)
 
 
 #: rate limit of the applied disturbance estimate through its start-up ramp, N.m/s (docs/design.md
