@@ -157,7 +157,9 @@ def test_verify_judges_ctl_rob_003_on_a_fresh_clone(tmp_path, monkeypatch):
         ev = json.loads((tmp_path / "verify" / "evidence" / "CTL-ROB-003.json").read_text())
         assert ev["verdict"] == "PASS" and "from the 128-run check: 64 of 64 cells" in ev["checks"][0]["detail"]
         assert len(calls) == n
-    assert (tmp_path / "compare" / "map_cache" / FM.CACHE_FILE).is_file()
+    # cached beside the flight map's default folder, so `freeswing compare --map --flight` reuses them
+    assert (tmp_path / "compare-flight" / "map_cache" / FM.CACHE_FILE).is_file()
+    assert not (tmp_path / "compare").exists()
 
 
 # --------------------------------------------------------------------------- one real cell

@@ -453,6 +453,52 @@ def test_verify_takes_the_map_requirements_verdicts_from_the_map(tmp_path, capsy
     assert len(err) == 1 and "--map" in err[0] and "not a folder" in err[0]
 
 
+def test_verify_finds_both_maps_in_their_default_folders(tmp_path, monkeypatch):
+    """Without --map, verify reads compare/ and compare-flight/ beside the report (where `freeswing
+    compare --map` and `--map --flight` write): each map requirement on the map of its configuration,
+    each panel showing that map; --map given twice picks by configuration whatever the order."""
+    import verify_fakes as F
+
+    from verification.fmu.build import content_hash
+    from verification.harness.verify import cli_main as verify_main
+
+    def fake(sc, rule, verdict_stop):  # CTL-ROB-003's own runs: must not be needed
+        raise AssertionError("CTL-ROB-003 ran its own cells although a flight map decides it")
+
+    monkeypatch.setattr(M, "_simulate", fake)
+    kw = dict(runner=F.fake_runner, extra_runners={"inprocess": F.fake_runner}, checks=F.fake_checks())
+    args = ["--only", "CTL-ROB-002", "--only", "CTL-ROB-003", "--only", "MIS-003", "--workers", "1"]
+    paper = _claim_doc(lambda f: 0.8, lambda f: 1.2)  # AFTSMC below TSMC: CTL-ROB-002 FAILs
+    flight = _claim_doc(lambda f: 0.8, lambda f: 0.4, flight=lambda f: 4.0)
+    for name, doc, config in (("compare", paper, "paper"), ("compare-flight", flight, "flight")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "map.json").write_text(json.dumps(dict(doc, configuration=config, code_hash=content_hash())))
+        (tmp_path / name / "map_alpha_star.png").write_bytes(b"\x89PNG\r\n\x1a\n" + name.encode())
+
+    def verdicts(out):
+        ev = {u: json.loads((out / "evidence" / f"{u}.json").read_text()) for u in ("CTL-ROB-002", "CTL-ROB-003")}
+        return {u: (e["verdict"], e["checks"][0]["detail"]) for u, e in ev.items()}
+
+    runs = [[], ["--map", str(tmp_path / "compare-flight"), "--map", str(tmp_path / "compare")]]
+    for extra in runs:
+        out = tmp_path / "verify"
+        assert verify_main(["--out", str(out)] + extra + args, **kw) == 0
+        v = verdicts(out)
+        assert v["CTL-ROB-002"][0] == FAIL and str(tmp_path / "compare" / "map.json") in v["CTL-ROB-002"][1]
+        assert v["CTL-ROB-003"][0] == PASS and v["CTL-ROB-003"][1].startswith("from the robustness map")
+        assert str(tmp_path / "compare-flight" / "map.json") in v["CTL-ROB-003"][1]
+        html = (out / "index.html").read_text()
+        mis, rob3 = (html.split(f'id="{u}"')[1].split("</section>")[0] for u in ("MIS-003", "CTL-ROB-003"))
+        assert "Robustness map of the paper" in mis and "CTL-ROB-002 computed from it" in mis
+        assert "CTL-ROB-003 computed from it" not in mis
+        assert "map of the flight configuration" in rob3 and "CTL-ROB-003 computed from it" in rob3
+        order = "ordering, AFTSMC at a small"  # the paper's laws' ordering: on their map only
+        assert order in mis and order not in rob3
+        assert 'src="map-flight/map_alpha_star.png"' in rob3 and 'src="map/map_alpha_star.png"' in mis
+        assert (out / "map-flight" / "map_alpha_star.png").read_bytes().endswith(b"compare-flight")
+        assert (out / "map" / "map_alpha_star.png").read_bytes().endswith(b"compare")
+
+
 def test_verify_binding_the_map_checks_keeps_the_other_checks(tmp_path):
     """Binding the map's checks to --map must not drop fmu-validate / ssp-second-master: with no
     override they run their real implementation (INCONCLUSIVE here: no FMUs), never 'no implementation'."""

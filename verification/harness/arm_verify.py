@@ -215,7 +215,7 @@ def run_arm_verify(
         fmu_dir=fmu_dir,
         progress=progress,
         command=command,
-        map_dir=out / "no-map",
+        map_dirs=(),  # the robustness maps judge the SSRMS only
     )
     out.mkdir(parents=True, exist_ok=True)
     verdicts = {u: o.verdict for u, o in camp.outcomes.items()}

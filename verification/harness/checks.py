@@ -2,11 +2,12 @@
 :data:`CHECKS`, of name, text and function, and how a campaign runs one (:func:`run_check`).
 
 - ``fmu-validate``, ``ssp-second-master``: on the built FMUs (the campaign's FMU folder);
-- ``map-same-eta-margin``, ``map-flight-margin``: on the robustness map (map.json of
-  ``freeswing compare --map``; :mod:`.map_verdicts`), in the folder ``freeswing verify`` binds
-  them to when it runs (:func:`bind_checks`); ``map-flight-margin`` without a map that decides it
-  runs the flight cells at alpha = 1 and 2 itself (:class:`CheckEnv`'s ``flight_runs``:
-  :mod:`verification.study.flight_margin`, on the campaign's executor).
+- ``map-same-eta-margin``, ``map-flight-margin``: on the robustness maps (map.json of
+  ``freeswing compare --map`` and ``--map --flight``; :mod:`.map_verdicts`), each on the map of its
+  configuration among the folders ``freeswing verify`` binds them to (:func:`bind_checks`);
+  ``map-flight-margin`` without a map that decides it runs the flight cells at alpha = 1 and 2
+  itself (:class:`CheckEnv`'s ``flight_runs``: :mod:`verification.study.flight_margin`, on the
+  campaign's executor).
 
 A check returns ``(verdict, detail)``. INCONCLUSIVE is for what the check cannot judge (no FMU
 folder, no map, a missing optional dependency such as libcosimpy, with its reason); an exception
@@ -17,6 +18,7 @@ naming the check), never a verdict.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -57,15 +59,16 @@ class CheckEnv:
 
     Attributes
     ----------
-    map_dir : path or None
-        The robustness map's folder (None: no map).
+    map_dirs : tuple of paths
+        The folders that may hold a robustness map (empty: no map); each map check reads the first
+        that holds a map of its configuration (:func:`.map_verdicts.find_map`).
     flight_runs : callable() -> dict, or None
         Computes CTL-ROB-003's runs at alpha = 1 and 2 when the map does not decide it
         (:func:`verification.study.flight_margin.flight_margin_runs`, bound by ``freeswing verify``;
         None: the map alone judges it).
     """
 
-    map_dir: object = None
+    map_dirs: tuple = ()
     flight_runs: Callable | None = None
 
 
@@ -137,15 +140,15 @@ def _check_ssp_second_master(fmu_dir, env=None):
 
 # =============================================================================== the map checks
 def _check_map_same_eta(fmu_dir, env):
-    from .map_verdicts import check_from_map, map_claim
+    from .map_verdicts import check_from_map, find_map, map_claim
 
-    return check_from_map(map_claim, env.map_dir)
+    return check_from_map(map_claim, find_map(env.map_dirs, "paper"))
 
 
 def _check_map_flight(fmu_dir, env):
-    from .map_verdicts import flight_margin_check
+    from .map_verdicts import find_map, flight_margin_check
 
-    return flight_margin_check(env.map_dir, env.flight_runs)
+    return flight_margin_check(find_map(env.map_dirs, "flight"), env.flight_runs)
 
 
 # =============================================================================== the registry
@@ -180,11 +183,15 @@ CHECKS = {
 }
 
 
-def bind_checks(map_dir=None, *, flight_runs=None) -> dict:
-    """Every check of :data:`CHECKS` bound to the robustness map in ``map_dir`` (None: no map) and
-    ``flight_runs`` (:class:`CheckEnv`), as name -> function(fmu_dir) -> (verdict, detail): what a
-    campaign runs."""
-    env = CheckEnv(map_dir, flight_runs)
+def bind_checks(map_dirs=(), *, flight_runs=None) -> dict:
+    """Every check of :data:`CHECKS` bound to the robustness maps in ``map_dirs`` (folders; a single
+    path is one folder; None or empty: no map) and ``flight_runs`` (:class:`CheckEnv`), as name ->
+    function(fmu_dir) -> (verdict, detail): what a campaign runs."""
+    if map_dirs is None:
+        map_dirs = ()
+    elif isinstance(map_dirs, (str, os.PathLike)):
+        map_dirs = (map_dirs,)
+    env = CheckEnv(tuple(map_dirs), flight_runs)
 
     def bound(check):
         return lambda fmu_dir: check.run(fmu_dir, env)

@@ -49,6 +49,8 @@ __all__ = [
     "flight_runs_claim",
     "check_from_map",
     "flight_margin_check",
+    "MAP_FOLDERS",
+    "find_map",
 ]
 
 MAP_REQ = "CTL-ROB-002"
@@ -62,6 +64,9 @@ FLIGHT_REQ = "CTL-ROB-003"
 FLIGHT_KEYS = ("t1-aftsmc-0.3", "t2-aftsmc-0.3")
 #: the margin CTL-ROB-003 asks of the flight configuration: twice the study's disturbance (6 dB)
 FLIGHT_MIN_ALPHA = 2.0
+#: configuration -> the folder ``freeswing compare --map`` writes it to by default, beside ``out/``
+#: (``out/compare``, ``out/compare-flight``): where ``freeswing verify`` looks without ``--map``
+MAP_FOLDERS = {"paper": "compare", "flight": "compare-flight"}
 
 
 def _alpha(c):
@@ -133,6 +138,23 @@ def map_configuration(doc: dict) -> str:
     """The configuration a map's cells ran in: ``"flight"`` (``freeswing compare --map --flight``) or
     ``"paper"`` (the paper's laws on the paper's arm; also a map.json that does not record it)."""
     return str((doc or {}).get("configuration", "paper"))
+
+
+def find_map(map_dirs, configuration: str):
+    """The folder of ``map_dirs`` (paths, in order) whose map.json is of ``configuration``
+    (:func:`map_configuration`); without one, the first folder that holds a map (its check then says
+    which configuration it ran), else the first folder (its check says there is no map there);
+    None when ``map_dirs`` is empty."""
+    from pathlib import Path
+
+    from ..study.map_file import load_map
+
+    dirs = [Path(d) for d in map_dirs]
+    docs = [load_map(d) for d in dirs]
+    for d, doc in zip(dirs, docs, strict=True):
+        if doc is not None and map_configuration(doc) == configuration:
+            return d
+    return next((d for d, doc in zip(dirs, docs, strict=True) if doc is not None), dirs[0] if dirs else None)
 
 
 def _wrong_configuration(doc, configuration) -> bool:
@@ -234,8 +256,9 @@ def check_from_map(claim, map_dir) -> tuple:
     if doc is None:
         where = f"no robustness map at {path}" if path else "no robustness map given"
         return "INCONCLUSIVE", (
-            f"{where}: run `freeswing compare --map --out DIR` and give `freeswing verify "
-            f"--map DIR` (default: compare/ beside the report folder)"
+            f"{where}: run `freeswing compare --map` (the paper's laws) or `freeswing compare --map "
+            f"--flight` (the flight configuration) with --out DIR and give `freeswing verify --map DIR` "
+            f"(default: compare/ and compare-flight/ beside the report folder)"
         )
     assert path is not None  # a map was loaded from it
     sha = hashlib.sha256(path.read_bytes()).hexdigest()[:12]

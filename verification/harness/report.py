@@ -436,42 +436,51 @@ def _previous_evidence(out_dir: Path) -> dict:
     return prev
 
 
-#: requirements whose panel shows the robustness map (map.json of ``freeswing compare --map``)
-MAP_PANEL_UIDS = ("MIS-003", "CTL-ROB-002", "CTL-ROB-003")
+#: requirement -> the configuration of the robustness map its panel shows (map.json of ``freeswing
+#: compare --map``: "paper", ``--map --flight``: "flight"; :func:`.map_verdicts.map_configuration`)
+MAP_PANEL_UIDS = {"MIS-003": "paper", "CTL-ROB-002": "paper", "CTL-ROB-003": "flight"}
 
 
-def _map_panel(map_dir, tmp: Path) -> dict | None:
-    """The robustness map's panel: its figures copied into ``tmp/map/``, the CTL-ROB-002 and
-    CTL-ROB-003 claims computed from map.json (:mod:`.map_verdicts`; the matrix's verdicts of those
-    requirements come from the same functions, run as checks) and the paper's ordering; None
-    without a map."""
+def _map_panels(map_dirs, tmp: Path) -> dict:
+    """configuration -> the panel of the map of that configuration among ``map_dirs`` (the first
+    folder holding one): its figures copied into ``tmp/map/`` (the paper's laws) or
+    ``tmp/map-flight/``, the claim of its configuration computed from map.json (CTL-ROB-002 or
+    CTL-ROB-003, :mod:`.map_verdicts`; the matrix's verdicts of those requirements come from the
+    same functions, run as checks) and, on the paper's map, the paper's ordering. A configuration
+    without a map has no panel."""
     from ..study.map_file import MAP_FIGURES, MAP_FILE, load_map
-    from .map_verdicts import ORDERING_PAIRS, flight_margin_claim, map_claim
+    from .map_verdicts import ORDERING_PAIRS, flight_margin_claim, map_claim, map_configuration
 
-    doc = load_map(map_dir) if map_dir is not None else None
-    if doc is None:
-        return None
-    figs = []
-    for name in MAP_FIGURES:
-        src = Path(map_dir) / name
-        if src.is_file():
-            (tmp / "map").mkdir(exist_ok=True)
-            shutil.copyfile(src, tmp / "map" / name)
-            figs.append(f"map/{name}")
-    from ..fmu.build import content_hash
+    panels: dict = {}
+    for d in map_dirs:
+        doc = load_map(d)
+        if doc is None or map_configuration(doc) in panels:
+            continue
+        config = map_configuration(doc)
+        sub = "map" if config == "paper" else f"map-{config}"
+        figs = []
+        for name in MAP_FIGURES:
+            src = Path(d) / name
+            if src.is_file():
+                (tmp / sub).mkdir(exist_ok=True)
+                shutil.copyfile(src, tmp / sub / name)
+                figs.append(f"{sub}/{name}")
+        from ..fmu.build import content_hash
 
-    cells = [c for c in doc.get("cells", []) if c is not None]
-    return {
-        "path": str(Path(map_dir) / MAP_FILE),
-        "complete": bool(doc.get("complete")),
-        "n_cells": len(cells),
-        "stale": doc.get("code_hash") != content_hash(),
-        "simulations": doc.get("simulations"),
-        "generated_at": doc.get("generated_at"),
-        "claims": [map_claim(doc), flight_margin_claim(doc)],
-        "ordering": map_claim(doc, ORDERING_PAIRS),
-        "figures": figs,
-    }
+        cells = [c for c in doc.get("cells", []) if c is not None]
+        panels[config] = {
+            "path": str(Path(d) / MAP_FILE),
+            "configuration": config,
+            "complete": bool(doc.get("complete")),
+            "n_cells": len(cells),
+            "stale": doc.get("code_hash") != content_hash(),
+            "simulations": doc.get("simulations"),
+            "generated_at": doc.get("generated_at"),
+            "claims": [map_claim(doc) if config == "paper" else flight_margin_claim(doc)],
+            "ordering": map_claim(doc, ORDERING_PAIRS) if config == "paper" else None,
+            "figures": figs,
+        }
+    return panels
 
 
 def write_report(
@@ -484,7 +493,7 @@ def write_report(
     falsification: dict | None = None,
     requirements_dir: str | None = None,
     wall_info: dict | None = None,
-    map_dir=None,
+    map_dirs=None,
 ) -> Path:
     """Write the whole report to ``out_dir`` atomically; returns the directory.
 
@@ -503,11 +512,12 @@ def write_report(
         For the reproduce commands.
     wall_info : dict, optional
         Timing shown in the HTML only (never in evidence).
-    map_dir : path, optional
-        Folder of a robustness map (``map.json`` and its figures from ``freeswing compare --map``);
-        default: ``compare/`` beside the report (``out/compare`` for a report in ``out/report``).
-        When it holds a map.json, the panels of :data:`MAP_PANEL_UIDS` show its figures and the
-        claims computed from it (the verdicts themselves come from the map checks of the campaign).
+    map_dirs : sequence of paths, optional
+        Folders of robustness maps (``map.json`` and its figures from ``freeswing compare --map`` or
+        ``--map --flight``); default: ``compare/`` and ``compare-flight/`` beside the report
+        (``out/compare`` for a report in ``out/report``). The panels of :data:`MAP_PANEL_UIDS` show
+        the figures of the map of their configuration and the claim computed from it (the verdicts
+        themselves come from the map checks of the campaign).
     """
     out_dir = Path(out_dir)
     outcomes = campaign.outcomes
@@ -518,7 +528,11 @@ def write_report(
     with atomic_directory(out_dir) as tmp:
         (tmp / "evidence").mkdir()
         (tmp / "plots").mkdir()
-        map_panel = _map_panel(out_dir.parent / "compare" if map_dir is None else map_dir, tmp)
+        if map_dirs is None:
+            from .map_verdicts import MAP_FOLDERS
+
+            map_dirs = [out_dir.parent / name for name in MAP_FOLDERS.values()]
+        map_panels = _map_panels(map_dirs, tmp)
         cex_files, reproduce, per_req = {}, {}, []
         for req in reqs:
             o = outcomes[req.uid]
@@ -554,7 +568,7 @@ def write_report(
             walls[req.uid] = sum(campaign.unit_walls.get(k, 0.0) for k in {r.unit_key for r in o.runs})
         (tmp / "junit.xml").write_bytes(_junit(reqs, outcomes, walls))
         html_text = _render_html(
-            reqs, campaign, per_req, rows, prov, generated_at, command, falsification, wall_info or {}, map_panel
+            reqs, campaign, per_req, rows, prov, generated_at, command, falsification, wall_info or {}, map_panels
         )
         (tmp / "index.html").write_text(html_text)
     return out_dir
@@ -581,7 +595,7 @@ def tree_order(reqs: RequirementSet) -> list:
 
 
 def _render_html(
-    reqs, campaign, per_req, rows, prov, generated_at, command, falsification, wall_info, map_panel=None
+    reqs, campaign, per_req, rows, prov, generated_at, command, falsification, wall_info, map_panels=None
 ) -> str:
     outcomes = campaign.outcomes
     order = tree_order(reqs)
@@ -696,7 +710,7 @@ def _render_html(
                 ],
                 "falsification": falsification.get(req.uid),
                 "previous": rec.get("previous"),
-                "map": map_panel if req.uid in MAP_PANEL_UIDS else None,
+                "map": (map_panels or {}).get(MAP_PANEL_UIDS.get(req.uid, "")),
             }
         )
     tmpl = _env().get_template("index.html.j2")

@@ -91,10 +91,12 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--map",
+        action="append",
         default=None,
         metavar="DIR",
-        help="folder of a robustness map (map.json of `freeswing compare --map`) that judges the "
-        "map's requirements (default: compare/ beside the report folder)",
+        help="folder of a robustness map (map.json of `freeswing compare --map` or `--map --flight`); "
+        "each map requirement is judged on the map of its configuration (repeatable; default: "
+        "compare/ and compare-flight/ beside the report folder)",
     )
     add_arm_arguments(p, "verify")
     return p
@@ -189,27 +191,30 @@ def run_verify(
     extra_runners=None,
     checks=None,
     runner_name="cosim",
-    map_dir=None,
+    map_dirs=None,
 ):
     """Run a campaign and write its report; returns the Campaign (tests call this directly).
 
-    ``map_dir``: the robustness map that the checks ``map-same-eta-margin`` / ``map-flight-margin``
-    read and the report's map panel shows (default: ``compare/`` beside ``out``); without a map that
-    decides it, ``map-flight-margin`` runs the flight cells at alpha = 1 and 2 on the campaign's
-    executor, in process, cached in ``map_dir/map_cache`` (:func:`_flight_runs`); ``checks`` (name
-    -> function(fmu_dir)) overrides any check, these included.
+    ``map_dirs``: the folders of robustness maps (a path or a sequence of paths; default
+    :func:`map_folders`' ``compare/`` and ``compare-flight/`` beside ``out``); the checks
+    ``map-same-eta-margin`` / ``map-flight-margin`` each read the map of their configuration among
+    them and the report's map panel shows one. Without a map that decides it, ``map-flight-margin``
+    runs the flight cells at alpha = 1 and 2 on the campaign's executor, in process, cached in the
+    map cache of :func:`flight_cache_folder` (:func:`_flight_runs`); ``checks`` (name ->
+    function(fmu_dir)) overrides any check, these included.
     """
     from .campaign import plan_campaign
     from .checks import bind_checks
 
-    map_dir = Path(out).parent / "compare" if map_dir is None else Path(map_dir)
+    map_dirs = map_folders(map_dirs, out)
     t0 = time.perf_counter()
     n_units = len(plan_campaign(reqs, seed=seed, quick=quick, only=only))
     bar = _Bar(n_units, enabled=progress)
     try:
         with make_executor(workers, scheduler) as ex:
-            flight = _flight_runs(map_dir, ex, requirements_dir, progress) if "CTL-CONV-001" in reqs else None
-            bound = {**bind_checks(map_dir, flight_runs=flight), **(checks or {})}
+            cache = flight_cache_folder(map_dirs, out)
+            flight = _flight_runs(cache, ex, requirements_dir, progress) if "CTL-CONV-001" in reqs else None
+            bound = {**bind_checks(map_dirs, flight_runs=flight), **(checks or {})}
             camp = run_campaign(
                 reqs,
                 runner,
@@ -236,18 +241,57 @@ def run_verify(
         command=command,
         falsification=fals,
         requirements_dir=requirements_dir,
-        map_dir=map_dir,
+        map_dirs=map_dirs,
         wall_info={"wall_s": t1 - t0, "workers": getattr(ex, "workers", workers), **camp.timing},
     )
     camp.timing["report_s"] = time.perf_counter() - t1
     return camp
 
 
-def _flight_runs(map_dir: Path, executor, requirements_dir, progress: bool):
+def map_folders(map_dirs, out) -> tuple:
+    """The map folders a report beside ``out`` reads: ``map_dirs`` (a path or a sequence of paths) as
+    given, or, for None, ``compare/`` and ``compare-flight/`` beside ``out`` (where ``freeswing
+    compare --map`` and ``--map --flight`` write by default; :data:`.map_verdicts.MAP_FOLDERS`)."""
+    from .map_verdicts import MAP_FOLDERS
+
+    if map_dirs is None:
+        return tuple(Path(out).parent / name for name in MAP_FOLDERS.values())
+    if isinstance(map_dirs, (str, os.PathLike)):
+        return (Path(map_dirs),)
+    return tuple(Path(d) for d in map_dirs)
+
+
+def check_map_options(map_dirs) -> None:
+    """Every ``--map`` folder exists (else bad input, one line naming it)."""
+    for d in map_dirs or []:
+        if not Path(d).is_dir():
+            raise FreeswingInputError(
+                f"--map {d}: not a folder; allowed: the --out folder of `freeswing compare --map` or "
+                "`freeswing compare --map --flight` (holding map.json)"
+            )
+
+
+def flight_cache_folder(map_dirs: tuple, out) -> Path:
+    """Where CTL-ROB-003's own runs are cached (in its ``map_cache``): the folder of ``map_dirs``
+    that holds a map of the flight configuration, else the folder named ``compare-flight`` among
+    them (the default), else the first, else ``compare-flight/`` beside ``out`` (``freeswing compare
+    --map --flight`` there reuses the runs)."""
+    from ..study.map_file import load_map
+    from .map_verdicts import MAP_FOLDERS, map_configuration
+
+    for d in map_dirs:
+        doc = load_map(d)
+        if doc is not None and map_configuration(doc) == "flight":
+            return d
+    default = map_dirs[0] if map_dirs else Path(out).parent / MAP_FOLDERS["flight"]
+    return next((d for d in map_dirs if d.name == MAP_FOLDERS["flight"]), default)
+
+
+def _flight_runs(cache_dir: Path, executor, requirements_dir, progress: bool):
     """CTL-ROB-003's runs at alpha = 1 and 2 without a map (a callable for
     :class:`~verification.harness.checks.CheckEnv`): :func:`verification.study.flight_margin.flight_margin_runs`
-    on ``executor``, cached in ``map_dir/map_cache`` (the map's own cache: ``freeswing compare --map``
-    there reuses the runs)."""
+    on ``executor``, cached in ``cache_dir/map_cache`` (a map's own cache: ``freeswing compare --map
+    --flight`` there reuses the runs)."""
 
     def say(line):
         if progress:
@@ -257,7 +301,7 @@ def _flight_runs(map_dir: Path, executor, requirements_dir, progress: bool):
         from ..study.flight_margin import flight_margin_runs
 
         return flight_margin_runs(
-            map_dir / "map_cache", executor=executor, requirements_dir=requirements_dir, progress=say
+            cache_dir / "map_cache", executor=executor, requirements_dir=requirements_dir, progress=say
         )
 
     return compute
@@ -374,11 +418,8 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
         from .reqif import check_reqif_path
 
         check_reqif_path(reqif)
-    map_dir = getattr(o, "map", None)
-    if map_dir is not None and not Path(map_dir).is_dir():
-        raise FreeswingInputError(
-            f"--map {map_dir}: not a folder; allowed: the --out folder of `freeswing compare --map` (holding map.json)"
-        )
+    map_dirs = getattr(o, "map", None)
+    check_map_options(map_dirs)
     req_dir, reqs, only = _selected_requirements(o)
     fmu_dir, runner_name = None, "custom"
     if runner is None:
@@ -404,7 +445,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
         extra_runners=extra_runners,
         checks=checks,
         runner_name=runner_name,
-        map_dir=map_dir,
+        map_dirs=map_dirs,
     )
     _summary(reqs, camp, out, time.perf_counter() - t0)
     if reqif:
@@ -468,12 +509,8 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
     def say(line):
         print(f"freeswing verify --full: {line}", file=sys.stderr, flush=True)
 
-    map_dir = getattr(o, "map", None)
-    if map_dir is not None and not Path(map_dir).is_dir():
-        raise FreeswingInputError(
-            f"--map {map_dir}: not a folder; allowed: the --out folder of `freeswing compare --map` (holding map.json)"
-        )
-    map_dir = out.parent / "compare" if map_dir is None else Path(map_dir)
+    check_map_options(getattr(o, "map", None))
+    map_dirs = map_folders(getattr(o, "map", None), out)
     from ..fmu.build import content_hash
     from .claim_groups import claim_campaigns
     from .claim_records import PARTIAL, PartialLog, check_resume, load_partial
@@ -507,7 +544,8 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
         from .checks import bind_checks
 
         # a parent's deterministic checks (CTL-ROB-003 on the map, or its flight runs in process)
-        bound = {**bind_checks(map_dir, flight_runs=_flight_runs(map_dir, ex, req_dir, True)), **(checks or {})}
+        flight = _flight_runs(flight_cache_folder(map_dirs, out), ex, req_dir, True)
+        bound = {**bind_checks(map_dirs, flight_runs=flight), **(checks or {})}
         res = run_full(
             reqs,
             runner,
