@@ -295,6 +295,12 @@ def test_map_non_interval_cells_are_named():
     f = _one(F, "non-interval-cells")
     assert "half-alpha-holds-everywhere" not in _ids(F) and f["n_cells"] == 2
     assert f["cells"] == [{"label": "TSMC η=1.5", "shape": "equal", "base": "free-flyer", "frequency_Hz": 0.2}]
+    # a cell with no margin (alpha* = 0) fails its run at 0.5 alpha* = 0 by definition: not named
+    c0 = _cell("t1-tsmc-0.1", 0.0)
+    F = _mdata([dict(c0, holds_at_half_alpha=False), dict(c2, holds_at_half_alpha=True)])
+    f = _one(F, "half-alpha-holds-everywhere")
+    assert "non-interval-cells" not in _ids(F) and (f["n_cells"], f["n_no_margin"]) == (1, 1)
+    assert "(1 cell with α* = 0 left out" in render(f)
     # cells without the check: neither finding
     F = _mdata([dict(c1, holds_at_half_alpha=True), c2])
     assert not {"half-alpha-holds-everywhere", "non-interval-cells"} & set(_ids(F))

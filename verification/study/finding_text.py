@@ -288,7 +288,13 @@ TEMPLATES: dict[str, Callable[[Finding], str]] = {
     "study-level-met": _study_level,
     "non-interval-cells": _non_interval,
     "half-alpha-holds-everywhere": lambda f: (
-        f"In every one of the {f['n_cells']} cells the run at 0.5 α* meets the criterion too."
+        f"In every one of the {f['n_cells']} cells the run at 0.5 α* meets the criterion too"
+        + (
+            f" ({f['n_no_margin']} {'cell' if f['n_no_margin'] == 1 else 'cells'} with α* = 0 left out: "
+            "the run at 0 is the one that fails)."
+            if f.numbers.get("n_no_margin")
+            else "."
+        )
     ),
     "observer-effect": _observer,
     "torque-clip-bounds-alpha": _clip,

@@ -413,11 +413,15 @@ def map_finding_data(doc: dict) -> list[Finding]:
                 "study-level-met", {"base": base, "n_met": len(held), "n_cells": len(sel), "n_no_margin": len(zero)}
             )
         )
-    odd = [c for c in cells if c.get("holds_at_half_alpha") is False]
+    # a cell with alpha* = 0 fails at alpha = 0: its run at 0.5 alpha* is that run, and it has no
+    # margin (counted above), not a set of scales that is not an interval
+    margin = [c for c in cells if c["alpha_star"] != 0.0]
+    odd = [c for c in margin if c.get("holds_at_half_alpha") is False]
     if odd:
         F.append(Finding("non-interval-cells", {"n_cells": len(cells), "cells": [_where(c, labels) for c in odd]}))
     elif all("holds_at_half_alpha" in c for c in cells):
-        F.append(Finding("half-alpha-holds-everywhere", {"n_cells": len(cells)}))
+        n_zero = len(cells) - len(margin)
+        F.append(Finding("half-alpha-holds-everywhere", {"n_cells": len(margin), "n_no_margin": n_zero}))
     gains = sorted({c["observer_gain"] for c in cells})
     if len(gains) > 1 and gains[0] == 0.0:
         for g in gains[1:]:
