@@ -15,11 +15,12 @@ Prints
   trace bookkeeping) against the plant-only loop (plant.outputs + do_step with a fixed torque),
   as the ratio closed/plant-only and the real-time factor 20 s / wall.
 
-* the estimate chain and the observer on against off (AFTSMC task 1, the flight gain): "on" is
-  :data:`CHAIN_ON` (the observer at its default gain K_O, its applied estimate rate-limited and
-  low-passed, the filtered rate estimate), "off" is :data:`CHAIN_OFF` (``observer_gain = 0``, no
-  chain); µs per ``step_into`` call (the FMU's and the loops' path) and per ``step``, the median of
-  interleaved repetitions, and the ratio on / off. ``--chain`` prints only this.
+* the state estimate and the observer on against off (AFTSMC task 1): "on" is :data:`CHAIN_ON`
+  (the flight defaults: the angle fusion, the observer at K_O on the momentum's base twist, its
+  rate-limited applied estimate), "off" is :data:`CHAIN_OFF` (no observer, the measured angles);
+  the rest of the flight configuration (the path, the joint-rate servo) runs in both. µs per
+  ``step_into`` call (the FMU's and the loops' path) and per ``step``, the median of interleaved
+  repetitions, and the ratio on / off. ``--chain`` prints only this.
 
 The closed loop uses ``plant.FreeFloatingPlant`` (a benchmark script may import both packages);
 if the plant package is not importable it falls back to a bare MuJoCo RK4 loop on the same MJCF.
@@ -43,11 +44,18 @@ FS = {1: (False, False, False, True, False, True, False), 2: (False, False, Fals
 H = 1e-3
 
 
-#: the estimate chain on: the observer at its default gain, rate-limited (N.m/s) and low-passed
-#: (Hz) applied estimate, the filtered rate estimate
-CHAIN_ON = dict(observer_rate_limit=1866.0, observer_filter_hz=10.0, rate_estimate="filtered")
-#: the estimate chain off: no observer, the measured rates
-CHAIN_OFF = dict(observer_gain=0.0)
+#: the state estimate and the observer on: the flight configuration's defaults (the angle fusion,
+#: the observer at K_O on the momentum's base twist, its applied estimate rate-limited with the
+#: start-up ramp; controller_fmu/flight.py)
+CHAIN_ON: dict = {}
+#: both off: no observer, the measured angles and base twist, no applied-estimate slew limits
+CHAIN_OFF = dict(
+    observer_gain=0.0,
+    angle_estimate="measured",
+    observer_base_twist="measured",
+    observer_rate_limit=0.0,
+    observer_startup_rate_limit=0.0,
+)
 
 
 def make_ctrl(mode, task, observer_gain=0.0, **extra):
@@ -65,7 +73,7 @@ def time_chain(states, reps=7):
     from controller_fmu.observer import FLIGHT_GAIN
 
     blocks = [np.concatenate(meas) for meas in states]
-    configs = {"on": dict(CHAIN_ON, observer_gain=FLIGHT_GAIN), "off": CHAIN_OFF}
+    configs = {"on": dict(CHAIN_ON, observer_gain=FLIGHT_GAIN), "off": CHAIN_OFF}  # K_O: the FMU default
     out = {(c, path): [] for c in configs for path in ("step_into", "step")}
     for _ in range(reps):
         for c, extra in configs.items():
@@ -86,9 +94,11 @@ def time_chain(states, reps=7):
 
 
 def print_chain(states, reps=7):
+    from controller_fmu.observer import FLIGHT_GAIN
+
     us = time_chain(states, reps)
     print(f"\nestimate chain + observer on vs off (AFTSMC task 1, median of {reps} interleaved x {len(states)} calls)")
-    print(f"  on  = default K_O + {CHAIN_ON};  off = {CHAIN_OFF}")
+    print(f"  on  = the flight defaults (K_O = {FLIGHT_GAIN:.4g} 1/s);  off = {CHAIN_OFF}")
     for path in ("step_into", "step"):
         on, off = us[("on", path)], us[("off", path)]
         print(f"  {path:9s}: on {on:7.2f} us   off {off:7.2f} us   ratio on/off {on / off:5.2f}   (+{on - off:.2f} us)")
