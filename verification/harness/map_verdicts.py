@@ -50,6 +50,7 @@ __all__ = [
     "check_from_map",
     "flight_margin_check",
     "MAP_FOLDERS",
+    "default_map_dirs",
     "find_map",
 ]
 
@@ -138,6 +139,14 @@ def map_configuration(doc: dict) -> str:
     """The configuration a map's cells ran in: ``"flight"`` (``freeswing compare --map --flight``) or
     ``"paper"`` (the paper's laws on the paper's arm; also a map.json that does not record it)."""
     return str((doc or {}).get("configuration", "paper"))
+
+
+def default_map_dirs(out) -> tuple:
+    """The map folders beside the report folder ``out`` (:data:`MAP_FOLDERS`: ``compare/``,
+    ``compare-flight/``), where ``freeswing verify`` looks without ``--map``."""
+    from pathlib import Path
+
+    return tuple(Path(out).parent / name for name in MAP_FOLDERS.values())
 
 
 def find_map(map_dirs, configuration: str):

@@ -448,6 +448,7 @@ def _map_panels(map_dirs, tmp: Path) -> dict:
     CTL-ROB-003, :mod:`.map_verdicts`; the matrix's verdicts of those requirements come from the
     same functions, run as checks) and, on the paper's map, the paper's ordering. A configuration
     without a map has no panel."""
+    from ..fmu.build import content_hash
     from ..study.map_file import MAP_FIGURES, MAP_FILE, load_map
     from .map_verdicts import ORDERING_PAIRS, flight_margin_claim, map_claim, map_configuration
 
@@ -465,8 +466,6 @@ def _map_panels(map_dirs, tmp: Path) -> dict:
                 (tmp / sub).mkdir(exist_ok=True)
                 shutil.copyfile(src, tmp / sub / name)
                 figs.append(f"{sub}/{name}")
-        from ..fmu.build import content_hash
-
         cells = [c for c in doc.get("cells", []) if c is not None]
         panels[config] = {
             "path": str(Path(d) / MAP_FILE),
@@ -529,9 +528,9 @@ def write_report(
         (tmp / "evidence").mkdir()
         (tmp / "plots").mkdir()
         if map_dirs is None:
-            from .map_verdicts import MAP_FOLDERS
+            from .map_verdicts import default_map_dirs
 
-            map_dirs = [out_dir.parent / name for name in MAP_FOLDERS.values()]
+            map_dirs = default_map_dirs(out_dir)
         map_panels = _map_panels(map_dirs, tmp)
         cex_files, reproduce, per_req = {}, {}, []
         for req in reqs:

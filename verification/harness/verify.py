@@ -196,23 +196,23 @@ def run_verify(
     """Run a campaign and write its report; returns the Campaign (tests call this directly).
 
     ``map_dirs``: the folders of robustness maps (a path or a sequence of paths; default
-    :func:`map_folders`' ``compare/`` and ``compare-flight/`` beside ``out``); the checks
+    :func:`_map_folders`' ``compare/`` and ``compare-flight/`` beside ``out``); the checks
     ``map-same-eta-margin`` / ``map-flight-margin`` each read the map of their configuration among
-    them and the report's map panel shows one. Without a map that decides it, ``map-flight-margin``
+    them and the report's map panels show them. Without a map that decides it, ``map-flight-margin``
     runs the flight cells at alpha = 1 and 2 on the campaign's executor, in process, cached in the
-    map cache of :func:`flight_cache_folder` (:func:`_flight_runs`); ``checks`` (name ->
+    map cache of :func:`_flight_cache_folder` (:func:`_flight_runs`); ``checks`` (name ->
     function(fmu_dir)) overrides any check, these included.
     """
     from .campaign import plan_campaign
     from .checks import bind_checks
 
-    map_dirs = map_folders(map_dirs, out)
+    map_dirs = _map_folders(map_dirs, out)
     t0 = time.perf_counter()
     n_units = len(plan_campaign(reqs, seed=seed, quick=quick, only=only))
     bar = _Bar(n_units, enabled=progress)
     try:
         with make_executor(workers, scheduler) as ex:
-            cache = flight_cache_folder(map_dirs, out)
+            cache = _flight_cache_folder(map_dirs, out)
             flight = _flight_runs(cache, ex, requirements_dir, progress) if "CTL-CONV-001" in reqs else None
             bound = {**bind_checks(map_dirs, flight_runs=flight), **(checks or {})}
             camp = run_campaign(
@@ -248,20 +248,20 @@ def run_verify(
     return camp
 
 
-def map_folders(map_dirs, out) -> tuple:
+def _map_folders(map_dirs, out) -> tuple:
     """The map folders a report beside ``out`` reads: ``map_dirs`` (a path or a sequence of paths) as
     given, or, for None, ``compare/`` and ``compare-flight/`` beside ``out`` (where ``freeswing
     compare --map`` and ``--map --flight`` write by default; :data:`.map_verdicts.MAP_FOLDERS`)."""
-    from .map_verdicts import MAP_FOLDERS
+    from .map_verdicts import default_map_dirs
 
     if map_dirs is None:
-        return tuple(Path(out).parent / name for name in MAP_FOLDERS.values())
+        return default_map_dirs(out)
     if isinstance(map_dirs, (str, os.PathLike)):
         return (Path(map_dirs),)
     return tuple(Path(d) for d in map_dirs)
 
 
-def check_map_options(map_dirs) -> None:
+def _check_map_options(map_dirs) -> None:
     """Every ``--map`` folder exists (else bad input, one line naming it)."""
     for d in map_dirs or []:
         if not Path(d).is_dir():
@@ -271,7 +271,7 @@ def check_map_options(map_dirs) -> None:
             )
 
 
-def flight_cache_folder(map_dirs: tuple, out) -> Path:
+def _flight_cache_folder(map_dirs: tuple, out) -> Path:
     """Where CTL-ROB-003's own runs are cached (in its ``map_cache``): the folder of ``map_dirs``
     that holds a map of the flight configuration, else the folder named ``compare-flight`` among
     them (the default), else the first, else ``compare-flight/`` beside ``out`` (``freeswing compare
@@ -419,7 +419,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
 
         check_reqif_path(reqif)
     map_dirs = getattr(o, "map", None)
-    check_map_options(map_dirs)
+    _check_map_options(map_dirs)
     req_dir, reqs, only = _selected_requirements(o)
     fmu_dir, runner_name = None, "custom"
     if runner is None:
@@ -509,8 +509,8 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
     def say(line):
         print(f"freeswing verify --full: {line}", file=sys.stderr, flush=True)
 
-    check_map_options(getattr(o, "map", None))
-    map_dirs = map_folders(getattr(o, "map", None), out)
+    _check_map_options(getattr(o, "map", None))
+    map_dirs = _map_folders(getattr(o, "map", None), out)
     from ..fmu.build import content_hash
     from .claim_groups import claim_campaigns
     from .claim_records import PARTIAL, PartialLog, check_resume, load_partial
@@ -544,7 +544,7 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
         from .checks import bind_checks
 
         # a parent's deterministic checks (CTL-ROB-003 on the map, or its flight runs in process)
-        flight = _flight_runs(flight_cache_folder(map_dirs, out), ex, req_dir, True)
+        flight = _flight_runs(_flight_cache_folder(map_dirs, out), ex, req_dir, True)
         bound = {**bind_checks(map_dirs, flight_runs=flight), **(checks or {})}
         res = run_full(
             reqs,
