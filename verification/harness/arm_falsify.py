@@ -26,6 +26,7 @@ import shlex
 from pathlib import Path
 
 from ..errors import FreeswingInputError
+from .arm_options import check_out_dir
 from .arm_requirements import NOT_DERIVED, ArmNumbers, derive_requirements, file_point
 from .arm_verify import FailureSet, candidate_sets, check_arm_options, failure_sets, resolve_arm
 from .requirements import Requirement, RequirementSet, load_requirements, parse_tables
@@ -189,8 +190,7 @@ def arm_falsify_main(o, *, runner=None, executor=None, extra_runners=None) -> in
     o = fz._options(o)
     if getattr(o, "scheduler", None):
         raise FreeswingInputError("--scheduler: not with --model/--fmu-dir (one arm per process: local workers)")
-    check_arm_options(o)
-    seed = int(getattr(o, "seed", 0) or 0)
+    seed = check_arm_options(o)
     model, fmu_opt = getattr(o, "model", None), getattr(o, "fmu_dir", None)
     req_dir = getattr(o, "requirements", None)
     reqs = load_requirements(req_dir)
@@ -203,8 +203,7 @@ def arm_falsify_main(o, *, runner=None, executor=None, extra_runners=None) -> in
     plan = fz.plan_budget(req, getattr(o, "budget", 40))
     source = str(model or fmu_opt)
     out = Path(getattr(o, "out", None) or Path("out/falsify") / arm.name)
-    if out.exists() and not out.is_dir():
-        raise FreeswingInputError(f"--out {out}: is a file; allowed: a directory (created if missing)")
+    check_out_dir(out)
     runner_name = "custom"
     if runner is None:
         if model:

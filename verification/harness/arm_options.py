@@ -1,14 +1,16 @@
-"""The command-line options that name another arm, and the run options' checks, shared by
-``freeswing verify`` and ``freeswing falsify`` (:mod:`verification.harness.arm_verify`,
-:mod:`verification.harness.arm_falsify`)."""
+"""The command-line options that name another arm, and the run options' checks (seed, workers,
+the output folder), shared by ``freeswing verify`` and ``freeswing falsify``
+(:mod:`verification.harness.arm_verify`, :mod:`verification.harness.arm_falsify`)."""
 
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
 from ..errors import FreeswingInputError
 
-__all__ = ["add_arm_arguments", "check_seed_and_workers"]
+__all__ = ["add_arm_arguments", "check_seed_and_workers", "check_out_dir"]
 
 
 def add_arm_arguments(p: argparse.ArgumentParser, verb: str) -> None:
@@ -42,3 +44,22 @@ def check_seed_and_workers(o) -> int:
     if workers is not None and workers < 1:
         raise FreeswingInputError(f"--workers {workers}: allowed: an integer >= 1")
     return seed
+
+
+def check_out_dir(out) -> None:
+    """``--out`` names a folder that can be made: not a file, and its first existing ancestor
+    writable.
+
+    Raises
+    ------
+    FreeswingInputError
+        One line naming the option and what is allowed.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FreeswingInputError(f"--out {out}: is a file; allowed: a directory (created if missing)")
+    probe = out.resolve().parent
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK):
+        raise FreeswingInputError(f"--out {out}: {probe} is not writable")

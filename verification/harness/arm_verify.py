@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FreeswingInputError
-from .arm_options import check_seed_and_workers
+from .arm_options import check_out_dir, check_seed_and_workers
 from .arm_requirements import NOT_DERIVED, ArmNumbers, arm_numbers, derive_requirements
 from .requirements import RequirementSet, load_requirements, parse_tables
 
@@ -226,10 +226,11 @@ def run_arm_verify(
     return ArmCampaign(arm, fsets, derived, excluded, camp)
 
 
-def check_arm_options(o) -> None:
+def check_arm_options(o) -> int:
     """The arm options' bad input, before anything is built or written (``freeswing verify`` and
     ``freeswing falsify``): ``--model`` with ``--fmu-dir``, a folder without the FMUs,
-    ``--end-effector`` with ``--fmu-dir``, a negative ``--seed``, ``--workers`` below 1."""
+    ``--end-effector`` with ``--fmu-dir``, a negative ``--seed``, ``--workers`` below 1. Returns the
+    seed (:func:`.arm_options.check_seed_and_workers`)."""
     model, fmu_dir = getattr(o, "model", None), getattr(o, "fmu_dir", None)
     if model and fmu_dir:
         raise FreeswingInputError("--model and --fmu-dir: give one (the arm's file, or the folder built for it)")
@@ -237,9 +238,10 @@ def check_arm_options(o) -> None:
         raise FreeswingInputError(
             f"--fmu-dir {fmu_dir}: no FreeFloatingManipulator.fmu; allowed: a 'freeswing build --model' folder"
         )
-    check_seed_and_workers(o)
+    seed = check_seed_and_workers(o)
     if fmu_dir and getattr(o, "end_effector", None):
         raise FreeswingInputError("--end-effector: only with --model ARM (the folder's arm is built)")
+    return seed
 
 
 def resolve_arm(o, build: bool = True) -> tuple:
@@ -276,17 +278,15 @@ def arm_cli_main(o) -> int:
     import shlex
 
     from .runners import CosimRunner
-    from .verify import _check_out
 
     model = getattr(o, "model", None)
     for flag, attr in (("--full", "full"), ("--resume", "resume"), ("--scheduler", "scheduler"), ("--map", "map")):
         if getattr(o, attr, None):
             raise FreeswingInputError(f"{flag}: not with --model/--fmu-dir (another arm: the fixed-sample campaign)")
-    check_arm_options(o)
-    seed = int(getattr(o, "seed", 0) or 0)
+    seed = check_arm_options(o)
     workers = getattr(o, "workers", None)
     out = Path(getattr(o, "out", None) or "out/verify-arm")
-    _check_out(out)
+    check_out_dir(out)
     reqs = load_requirements(getattr(o, "requirements", None))
     for uid in getattr(o, "only", None) or []:
         if uid not in reqs or uid in NOT_DERIVED:

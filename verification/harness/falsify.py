@@ -59,7 +59,7 @@ from .. import atomic
 from ..errors import FreeswingInputError
 from ..scenario import TASK_NAMES
 from .alpha import ALPHA_MAX, ALPHA_RTOL, bracket_alpha, scale_disturbance
-from .arm_options import add_arm_arguments, check_seed_and_workers
+from .arm_options import add_arm_arguments, check_out_dir, check_seed_and_workers
 from .campaign import Evaluation, Unit, run_unit, scenario_for, uid_key
 from .executors import make_executor
 from .monitors import INCONCLUSIVE
@@ -852,8 +852,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, executor=None) -> in
     seed = check_seed_and_workers(o)
     workers = getattr(o, "workers", None)
     out = Path(getattr(o, "out", None) or "out/falsify")
-    if out.exists() and not out.is_dir():
-        raise FreeswingInputError(f"--out {out}: is a file; allowed: a directory (created if missing)")
+    check_out_dir(out)
     req_dir = getattr(o, "requirements", None)
     reqs = load_requirements(req_dir)
     if uid not in reqs:

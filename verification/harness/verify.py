@@ -38,7 +38,7 @@ from pathlib import Path
 
 from ..errors import FreeswingInputError
 from ..scenario import check_scenario, load_scenario
-from .arm_options import add_arm_arguments
+from .arm_options import add_arm_arguments, check_out_dir
 from .campaign import Evaluation, Unit, run_campaign, run_unit
 from .evidence import load_falsification, provenance
 from .executors import make_executor
@@ -106,17 +106,6 @@ def _options(args):
     if args is None or isinstance(args, (list, tuple)):
         return add_arguments(argparse.ArgumentParser(prog="freeswing verify")).parse_args(args or [])
     return args
-
-
-def _check_out(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise FreeswingInputError(f"--out {out}: is a file; allowed: a directory (created if missing)")
-    parent = out.resolve().parent
-    probe = parent
-    while not probe.exists():
-        probe = probe.parent
-    if not os.access(probe, os.W_OK):
-        raise FreeswingInputError(f"--out {out}: {probe} is not writable")
 
 
 class _Bar:
@@ -412,7 +401,7 @@ def cli_main(args=None, *, runner=None, extra_runners=None, checks=None) -> int:
     if seed < 0:
         raise FreeswingInputError(f"--seed {seed}: allowed: an integer >= 0")
     out = Path(getattr(o, "out", None) or "out/verify")
-    _check_out(out)
+    check_out_dir(out)
     reqif = getattr(o, "reqif", None)
     if reqif:
         from .reqif import check_reqif_path
@@ -485,7 +474,7 @@ def _full_main(o, runner=None, checks=None, fmu_runner=None) -> int:
     p_max, conf, max_runs = getattr(o, "p_max", None), getattr(o, "confidence", None), getattr(o, "max_runs", None)
     check_overrides(p_max, conf, max_runs)
     out = Path(getattr(o, "out", None) or "out/verify-full")
-    _check_out(out)
+    check_out_dir(out)
     reqif = getattr(o, "reqif", None)
     if reqif:
         from .reqif import check_reqif_path
@@ -618,13 +607,7 @@ def add_replay_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("scenario", help="counterexample (scenario) TOML file")
     p.add_argument("--requirements", default=None, help="requirements folder (default: the bundled one)")
     p.add_argument("--inprocess", action="store_true", help="run on the in-process loop instead of the FMUs")
-    p.add_argument(
-        "--model", default=None, metavar="ARM", help="UID derived for another arm: ARM.urdf or ARM.xml (docs/arms.md)"
-    )
-    p.add_argument(
-        "--fmu-dir", dest="fmu_dir", default=None, metavar="DIR", help="UID derived for the arm of this build folder"
-    )
-    p.add_argument("--end-effector", dest="end_effector", default=None, help="--model: end-effector link or body")
+    add_arm_arguments(p, "replay UID derived for")  # docs/arms.md
     return p
 
 
